@@ -1,0 +1,144 @@
+"""Assembled matrices of a rotor-bearing system.
+
+``M q'' + (C(W) + W G) q' + (K(W) + W' Ka) q = f``, with ``q`` the nodal DOFs
+``[u, v, theta_x, theta_y]`` of every node in order.  ``K(W)`` and ``C(W)`` include the
+bearings (speed-dependent when the model gives tables) and the optional shaft material
+damping; ``G = Ka - Ka^T``.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg
+
+from .elements import disc_matrices, element_matrices
+from .exceptions import ModelError, UnsupportedRotorError
+from .model import Rotor
+
+DOF_NAMES = ("u", "v", "tx", "ty")
+
+
+class RotorSystem:
+    """Finite-element matrices of a :class:`~rotorfe.model.Rotor`.
+
+    Parameters
+    ----------
+    rotor : Rotor
+
+    Attributes
+    ----------
+    rotor : Rotor
+    ndof : int
+        4 per node.
+    M : numpy.ndarray
+        Mass matrix (shaft, discs).
+    K_shaft : numpy.ndarray
+        Shaft stiffness, bearings excluded (the matrix that bow forcing uses).
+    Ka : numpy.ndarray
+        Spin-acceleration stiffness; ``G = Ka - Ka^T``.
+    G : numpy.ndarray
+        Gyroscopic matrix (per rad/s of speed).
+    C_shaft : numpy.ndarray
+        Shaft material damping (zero unless the model asks for it).
+    """
+
+    def __init__(self, rotor: Rotor):
+        self.rotor = rotor
+        n_nodes = rotor.n_nodes
+        self.ndof = 4 * n_nodes
+        m = np.zeros((self.ndof, self.ndof))
+        k = np.zeros_like(m)
+        ka = np.zeros_like(m)
+        for i, el in enumerate(rotor.elements):
+            me, ke, kae = element_matrices(el, rotor.timoshenko)
+            s = slice(4 * i, 4 * i + 8)
+            m[s, s] += me
+            k[s, s] += ke
+            ka[s, s] += kae
+        for d in rotor.discs:
+            md, kad = disc_matrices(d.mass, d.polar_inertia, d.diametral_inertia)
+            s = slice(4 * (d.node - 1), 4 * d.node)
+            m[s, s] += md
+            ka[s, s] += kad
+        self.M = m
+        self.K_shaft = k
+        self.Ka = ka
+        self.G = ka - ka.T
+        self.C_shaft = self._material_damping()
+        self._bearing_dofs = [(np.array([4 * (b.node - 1), 4 * (b.node - 1) + 1]), b)
+                              for b in rotor.bearings]
+        self.speed_dependent = any(b.speed_dependent for b in rotor.bearings)
+        self._check_supported()
+
+    # ------------------------------------------------------------------ indexing
+    def dof(self, node: int, name: str) -> int:
+        """Global DOF index of ``name`` in ``("u", "v", "tx", "ty")`` at 1-based ``node``."""
+        if not 1 <= node <= self.rotor.n_nodes:
+            raise ModelError([f"node: expected a node in 1..{self.rotor.n_nodes}, got {node!r}"],
+                             source=self.rotor.source or self.rotor.name)
+        return 4 * (node - 1) + DOF_NAMES.index(name)
+
+    @property
+    def node_positions(self) -> np.ndarray:
+        """z of every node from node 1 (m)."""
+        return self.rotor.node_positions
+
+    # ------------------------------------------------------------------ matrices
+    def bearing_matrices(self, speed: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Bearing stiffness (N/m) and damping (N s/m) assembled at ``speed`` (rad/s)."""
+        kb = np.zeros((self.ndof, self.ndof))
+        cb = np.zeros_like(kb)
+        for idx, b in self._bearing_dofs:
+            kk, cc = b.coefficients(speed)
+            kb[np.ix_(idx, idx)] += kk
+            cb[np.ix_(idx, idx)] += cc
+        return kb, cb
+
+    def K(self, speed: float = 0.0) -> np.ndarray:
+        """Total stiffness at ``speed`` (rad/s): shaft plus bearings."""
+        return self.K_shaft + self.bearing_matrices(speed)[0]
+
+    def C(self, speed: float = 0.0) -> np.ndarray:
+        """Total viscous damping at ``speed`` (rad/s): bearings plus shaft material damping."""
+        return self.C_shaft + self.bearing_matrices(speed)[1]
+
+    @cached_property
+    def K_bearing0(self) -> np.ndarray:
+        return self.bearing_matrices(0.0)[0]
+
+    @cached_property
+    def C_bearing0(self) -> np.ndarray:
+        return self.bearing_matrices(0.0)[1]
+
+    # ------------------------------------------------------------------ helpers
+    def _material_damping(self) -> np.ndarray:
+        d = self.rotor.damping
+        c = np.zeros((self.ndof, self.ndof))
+        if not d.active:
+            return c
+        if d.modal_ratio:
+            # Modal damping on the free-free shaft (bearings excluded): C = M Phi diag(2 zeta w)
+            # Phi^T M with mass-normalised Phi; rigid-body modes (w = 0) get none.
+            w2, phi = scipy.linalg.eigh(self.K_shaft, self.M)
+            w = np.sqrt(np.clip(w2, 0.0, None))
+            w[w < 1e-6 * max(w.max(), 1.0)] = 0.0
+            mphi = self.M @ phi
+            c = mphi @ np.diag(2.0 * d.modal_ratio * w) @ mphi.T
+        else:
+            c = d.rayleigh_alpha * self.M + d.rayleigh_beta * self.K_shaft
+        return 0.5 * (c + c.T)
+
+    def _check_supported(self):
+        k = self.K(0.0)
+        # A rotor that is not held by its supports has a singular K: rigid-body modes.
+        scale = np.abs(np.diag(k)).max()
+        ev = np.linalg.eigvalsh(0.5 * (k + k.T)) if np.allclose(k, k.T) else np.abs(
+            np.linalg.eigvals(k))
+        small = np.sum(np.abs(ev) <= 1e-12 * scale)
+        if small:
+            raise UnsupportedRotorError(
+                [f"the rotor is not supported: the stiffness has {small} rigid-body "
+                 "mode(s); add bearings (two or more translational supports, or one that "
+                 "also restrains tilt)"], source=self.rotor.source or self.rotor.name)

@@ -1,0 +1,86 @@
+"""Synchronous (1X) harmonic response over a speed grid (paper eq. 5 and 36).
+
+With ``q(t) = Re(Q e^{iwt})`` and ``f(t) = Re(F e^{iwt})`` the equation of motion becomes
+``D(w) Q = F`` with ``D(w) = K(w) - w^2 M + i w (C(w) + w G)``.  :func:`harmonic_response`
+solves that complex system; :func:`harmonic_response_block` solves the paper's real block
+system ``[[K - w^2 M, w Ct], [-w Ct, K - w^2 M]] [qc; qs] = [fc; fs]`` with ``Ct = C + w G``
+(the paper prints ``C`` where ``w C`` belongs).  The two are independent paths to one answer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .assembly import RotorSystem
+from .modal import check_speed_grid
+
+# Speeds solved per batched LAPACK call (bounds memory at ~chunk * ndof^2 complex numbers).
+_CHUNK = 512
+
+
+def dynamic_stiffness(system: RotorSystem, speeds) -> np.ndarray:
+    """``D(w)`` for every speed, shape (n_speeds, ndof, ndof) complex."""
+    w = np.asarray(speeds, dtype=float)
+    if system.speed_dependent:
+        d = np.empty((w.size, system.ndof, system.ndof), dtype=complex)
+        for i, s in enumerate(w):
+            kb, cb = system.bearing_matrices(float(s))
+            d[i] = (system.K_shaft + kb - s * s * system.M
+                    + 1j * s * (system.C_shaft + cb + s * system.G))
+        return d
+    # D = K + w (iC) + w^2 (iG - M), built in place to keep temporaries small.
+    a1 = 1j * system.C(0.0)
+    a2 = 1j * system.G - system.M
+    d = np.multiply.outer(w * w, a2)
+    d += np.multiply.outer(w, a1)
+    d += system.K(0.0)
+    return d
+
+
+def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
+    """Complex synchronous response ``Q(w)`` of every DOF.
+
+    Parameters
+    ----------
+    system : RotorSystem
+    speeds : array_like
+        Increasing speeds w (rad/s).
+    forces : array_like of complex or callable
+        ``F``, shape (ndof,) for a speed-independent load or (n_speeds, ndof); or a callable
+        ``forces(speeds) -> (n_speeds, ndof)``.  Units N and N m.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n_speeds, ndof) complex; translations in m, rotations in rad.
+    """
+    w = check_speed_grid(speeds)
+    f = forces(w) if callable(forces) else np.asarray(forces, dtype=complex)
+    f = np.broadcast_to(f, (w.size, system.ndof))
+    out = np.empty((w.size, system.ndof), dtype=complex)
+    for start in range(0, w.size, _CHUNK):
+        sl = slice(start, start + _CHUNK)
+        d = dynamic_stiffness(system, w[sl])
+        out[sl] = np.linalg.solve(d, f[sl][..., None])[..., 0]
+    return out
+
+
+def harmonic_response_block(system: RotorSystem, speeds, forces) -> np.ndarray:
+    """The same response from the real 2x2 block system of eq. 5 (an independent path).
+
+    Returns ``Q = qc - i qs`` so it compares directly with :func:`harmonic_response`.
+    """
+    w_all = check_speed_grid(speeds)
+    f_all = forces(w_all) if callable(forces) else np.asarray(forces, dtype=complex)
+    f_all = np.broadcast_to(f_all, (w_all.size, system.ndof))
+    n = system.ndof
+    out = np.empty((w_all.size, n), dtype=complex)
+    for i, w in enumerate(w_all):
+        kk = system.K(w) - w**2 * system.M
+        ct = system.C(w) + w * system.G
+        a = np.block([[kk, w * ct], [-w * ct, kk]])
+        fc = f_all[i].real
+        fs = -f_all[i].imag
+        q = np.linalg.solve(a, np.concatenate([fc, fs]))
+        out[i] = q[:n] - 1j * q[n:]
+    return out

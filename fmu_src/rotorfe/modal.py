@@ -1,0 +1,236 @@
+"""Complex modes, Campbell diagram and critical speeds."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from scipy.optimize import linear_sum_assignment
+
+from .assembly import RotorSystem
+from .exceptions import SpeedGridError
+from .whirl import whirl_components
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Damped modes at one speed, sorted by frequency.
+
+    Attributes
+    ----------
+    speed : float
+        (rad/s).
+    eigenvalues : numpy.ndarray
+        lambda = sigma + i w_d (1/s), Im > 0.
+    frequency_hz : numpy.ndarray
+        Damped natural frequency w_d / 2 pi (Hz).
+    damping_ratio : numpy.ndarray
+        -sigma / |lambda| (-).
+    whirl : numpy.ndarray of str
+        ``"forward"``, ``"backward"`` or ``"mixed"`` (relative to the rotation direction).
+    shapes : numpy.ndarray
+        (ndof, n_modes) complex displacement shapes, unit max translation.
+    shaft_energy_fraction : numpy.ndarray
+        Share of the strain energy stored in the shaft rather than the bearings (-): near 0
+        for rigid-body modes on soft supports, near 1 for bending modes.
+    """
+
+    speed: float
+    eigenvalues: np.ndarray
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    whirl: np.ndarray
+    shapes: np.ndarray
+    shaft_energy_fraction: np.ndarray
+
+    def to_json(self) -> str:
+        return json.dumps({"speed_hz": self.speed / (2 * np.pi), "modes": [
+            {"frequency_hz": float(f), "damping_ratio": float(z), "whirl": str(w)}
+            for f, z, w in zip(self.frequency_hz, self.damping_ratio, self.whirl)]})
+
+
+def classify_whirl(shape: np.ndarray, speed: float = 1.0, tol: float = 1e-3) -> str:
+    """Whirl direction of a mode shape: forward, backward or mixed.
+
+    Nodes whose orbit is below ``tol`` of the largest are ignored.
+    """
+    u = shape[0::4]
+    v = shape[1::4]
+    w = whirl_components(u, v)
+    if speed < 0:
+        fwd, bwd = w.backward, w.forward
+    else:
+        fwd, bwd = w.forward, w.backward
+    size = fwd + bwd
+    keep = size > tol * size.max()
+    f = fwd[keep] > bwd[keep]
+    if f.all():
+        return "forward"
+    if not f.any():
+        return "backward"
+    return "mixed"
+
+
+def modes(system: RotorSystem, speed: float = 0.0, *, n_modes: int | None = None) -> Modes:
+    """Damped complex modes at a speed.
+
+    Parameters
+    ----------
+    system : RotorSystem
+    speed : float
+        Rotor speed W (rad/s).
+    n_modes : int, optional
+        Keep the lowest ``n_modes`` (default: all oscillatory modes).
+
+    Returns
+    -------
+    Modes
+    """
+    n = system.ndof
+    k = system.K(speed)
+    c = system.C(speed) + speed * system.G
+    minv_k = scipy.linalg.cho_solve(_mass_factor(system), np.hstack([k, c]))
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -minv_k[:, :n]
+    a[n:, n:] = -minv_k[:, n:]
+    lam, vec = scipy.linalg.eig(a, check_finite=False, overwrite_a=True)
+    scale = np.abs(lam).max() if lam.size else 1.0
+    osc = lam.imag > 1e-9 * scale
+    lam = lam[osc]
+    vec = vec[:n, osc]
+    order = np.argsort(lam.imag)
+    if n_modes is not None:
+        order = order[:n_modes]
+    lam = lam[order]
+    vec = vec[:, order]
+    # Normalise: largest translation 1 and real.
+    trans = np.vstack([vec[0::4], vec[1::4]])
+    imax = np.abs(trans).argmax(axis=0)
+    peak = trans[imax, np.arange(trans.shape[1])]
+    vec = vec / peak
+    whirl = np.array([classify_whirl(vec[:, j], speed) for j in range(vec.shape[1])])
+    kb = k - system.K_shaft
+    e_shaft = np.real(np.einsum("ij,ik,kj->j", vec.conj(), system.K_shaft, vec))
+    e_brg = np.real(np.einsum("ij,ik,kj->j", vec.conj(), kb, vec))
+    frac = e_shaft / np.where(e_shaft + e_brg > 0, e_shaft + e_brg, 1.0)
+    return Modes(speed=float(speed), eigenvalues=lam, frequency_hz=lam.imag / (2 * np.pi),
+                 damping_ratio=-lam.real / np.abs(lam), whirl=whirl, shapes=vec,
+                 shaft_energy_fraction=frac)
+
+
+def _mass_factor(system: RotorSystem):
+    fac = getattr(system, "_mass_cho", None)
+    if fac is None:
+        fac = scipy.linalg.cho_factor(system.M)
+        system._mass_cho = fac
+    return fac
+
+
+def check_speed_grid(speeds, *, name: str = "speeds", allow_single: bool = True) -> np.ndarray:
+    """Validate a speed grid: non-empty, finite, strictly increasing.
+
+    Raises
+    ------
+    SpeedGridError
+    """
+    s = np.atleast_1d(np.asarray(speeds, dtype=float))
+    problems = []
+    if s.size == 0:
+        problems.append(f"{name}: expected at least one speed, got an empty grid")
+    elif not np.all(np.isfinite(s)):
+        problems.append(f"{name}: expected finite speeds, got {s[~np.isfinite(s)][:3].tolist()}")
+    elif s.size > 1 and np.any(np.diff(s) <= 0):
+        i = int(np.argmax(np.diff(s) <= 0))
+        problems.append(f"{name}: expected strictly increasing speeds, got {s[i]:g} then "
+                        f"{s[i + 1]:g} at positions {i} and {i + 1}")
+    elif s.size == 1 and not allow_single:
+        problems.append(f"{name}: expected at least two speeds, got one")
+    if problems:
+        raise SpeedGridError("; ".join(problems))
+    return s
+
+
+@dataclass(frozen=True)
+class Campbell:
+    """Modes tracked over a speed range.
+
+    Attributes
+    ----------
+    speeds : numpy.ndarray
+        (rad/s), shape (n_speeds,).
+    frequency_hz, damping_ratio : numpy.ndarray
+        Shape (n_speeds, n_modes); column j follows one mode across speeds (MAC tracking).
+    whirl : numpy.ndarray of str
+        Shape (n_speeds, n_modes).
+    """
+
+    speeds: np.ndarray
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    whirl: np.ndarray
+
+    @property
+    def speeds_hz(self) -> np.ndarray:
+        return self.speeds / (2 * np.pi)
+
+    def critical_speeds(self, order: float = 1.0) -> list[dict]:
+        """Speeds where a tracked mode crosses the ``order`` x speed line.
+
+        Returns
+        -------
+        list of dict
+            ``{"mode": j, "speed_hz": ..., "whirl": ...}`` sorted by speed.
+        """
+        out = []
+        s = self.speeds_hz
+        for j in range(self.frequency_hz.shape[1]):
+            g = self.frequency_hz[:, j] - order * s
+            idx = np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)[0]
+            for i in idx:
+                if g[i] == g[i + 1]:
+                    continue
+                t = g[i] / (g[i] - g[i + 1])
+                out.append({"mode": j, "speed_hz": float(s[i] + t * (s[i + 1] - s[i])),
+                            "whirl": str(self.whirl[i if t < 0.5 else i + 1, j])})
+        return sorted(out, key=lambda d: d["speed_hz"])
+
+    def to_json(self) -> str:
+        return json.dumps({"speeds_hz": self.speeds_hz.tolist(),
+                           "frequency_hz": self.frequency_hz.tolist(),
+                           "damping_ratio": self.damping_ratio.tolist(),
+                           "whirl": self.whirl.tolist(),
+                           "critical_speeds_1x": self.critical_speeds()})
+
+    def plot(self, ax=None, **kwargs):
+        """Campbell diagram with the 1X line (delegates to :mod:`rotorbal.plots`)."""
+        from rotorbal.plots import plot_campbell  # plotting lives in the harness
+        return plot_campbell(self, ax=ax, **kwargs)
+
+
+def campbell(system: RotorSystem, speeds, *, n_modes: int = 8) -> Campbell:
+    """Track the lowest ``n_modes`` modes over ``speeds`` (rad/s) by modal assurance criterion."""
+    s = check_speed_grid(speeds)
+    n_track = n_modes
+    freqs = np.empty((s.size, n_track))
+    damp = np.empty_like(freqs)
+    whirl = np.empty((s.size, n_track), dtype=object)
+    prev = None
+    for i, w in enumerate(s):
+        m = modes(system, w, n_modes=n_track + 4)
+        shapes = m.shapes
+        if prev is None:
+            sel = np.arange(n_track)
+        else:
+            mac = np.abs(prev.conj().T @ shapes) ** 2 / np.outer(
+                np.real(np.sum(prev.conj() * prev, 0)), np.real(np.sum(shapes.conj() * shapes, 0)))
+            # Penalise frequency jumps a little so that near-degenerate pairs keep order.
+            row, col = linear_sum_assignment(-mac)
+            sel = col[np.argsort(row)]
+        freqs[i] = m.frequency_hz[sel]
+        damp[i] = m.damping_ratio[sel]
+        whirl[i] = m.whirl[sel]
+        prev = shapes[:, sel]
+    return Campbell(speeds=s, frequency_hz=freqs, damping_ratio=damp, whirl=whirl.astype(str))

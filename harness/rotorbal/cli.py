@@ -1,0 +1,50 @@
+"""The ``rotorbal`` command line.
+
+Each subcommand lives in its own module under :mod:`rotorbal.commands` and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` (a callable taking the
+parsed arguments and returning an exit code).  This module only wires them together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from rotorfe.exceptions import RotorError
+
+# Module names under rotorbal.commands, in the order shown by ``rotorbal --help``.
+COMMANDS = (
+    "main_job",
+    "modal",
+    "campbell",
+    "response",
+    "bench",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rotorbal",
+        description="Flexible-rotor FE model, FMU harness and modal balancing.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name in COMMANDS:
+        module = importlib.import_module(f"rotorbal.commands.{name}")
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except RotorError as exc:
+        print(f"rotorbal {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

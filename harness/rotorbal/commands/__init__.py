@@ -1,0 +1,1 @@
+"""Subcommands of the ``rotorbal`` command line, one module each (see :mod:`rotorbal.cli`)."""
