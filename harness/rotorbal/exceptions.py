@@ -1,0 +1,78 @@
+"""Errors and warnings raised by the rotorbal harness.
+
+Every error subclasses :class:`RotorbalError` (caught by the command line, which prints the
+message and exits with status 2) and a built-in exception, so callers can also catch
+``ValueError`` etc.  Core (FE model) errors live in :mod:`rotorfe.exceptions`.
+"""
+
+from __future__ import annotations
+
+
+class RotorbalError(Exception):
+    """Base class of every error the harness raises on purpose."""
+
+
+class DataFileError(RotorbalError, ValueError):
+    """A data file cannot be used: missing, unreadable, missing column, bad or missing value."""
+
+
+class SignalError(RotorbalError, ValueError):
+    """A signal array is unusable: wrong shape or length, not finite, time not increasing."""
+
+
+class PhasorError(RotorbalError, ValueError):
+    """A phasor-extraction option or request is invalid (probe mapping, unit, speed range...)."""
+
+
+class KeyphasorError(PhasorError):
+    """The keyphasor channel gives no usable once-per-revolution marks."""
+
+
+class PhasorWarning(UserWarning):
+    """Phasor extraction went ahead but dropped or doubted part of the data."""
+
+
+class KeyphasorWarning(PhasorWarning):
+    """Irregular revolutions (missing or extra keyphasor pulses) were detected and skipped."""
+
+
+# --- balancing solver (issue 3) --------------------------------------------------------------
+class _ProblemsError(RotorbalError, ValueError):
+    """An error carrying every problem found, each naming the field, value and expectation.
+
+    Parameters
+    ----------
+    problems : list of str
+    source : str, optional
+        File name (or other origin) of the data.
+    """
+
+    def __init__(self, problems, source=None):
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems = list(problems)
+        self.source = source
+        where = f"{source}: " if source else ""
+        if len(self.problems) == 1:
+            msg = f"{where}{self.problems[0]}"
+        else:
+            msg = f"{where}{len(self.problems)} problems:\n  " + "\n  ".join(self.problems)
+        super().__init__(msg)
+
+
+class PhasorFileError(_ProblemsError, DataFileError):
+    """A measured-phasor set or CSV file is unusable (bad field, NaN, repeated probe...)."""
+
+
+class IdentificationError(_ProblemsError):
+    """An unbalance identification cannot be set up: too few measurements, no probe at a node,
+    a missing probe, a bad degree or option."""
+
+
+class CorrectionError(_ProblemsError):
+    """A balancing correction cannot be computed: bad plane or control node, no bending mode,
+    allowable amplitude below the slow-roll runout, bad option."""
+
+
+class IllConditionedWarning(UserWarning):
+    """A least-squares identification is ill-conditioned (condition number above threshold)."""
