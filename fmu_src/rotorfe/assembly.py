@@ -26,6 +26,9 @@ class RotorSystem:
     Parameters
     ----------
     rotor : Rotor
+    require_support : bool
+        Raise :class:`UnsupportedRotorError` when the stiffness is singular (default).  Pass
+        False only to study the free-free shaft.
 
     Attributes
     ----------
@@ -44,7 +47,7 @@ class RotorSystem:
         Shaft material damping (zero unless the model asks for it).
     """
 
-    def __init__(self, rotor: Rotor):
+    def __init__(self, rotor: Rotor, *, require_support: bool = True):
         self.rotor = rotor
         n_nodes = rotor.n_nodes
         self.ndof = 4 * n_nodes
@@ -70,7 +73,8 @@ class RotorSystem:
         self._bearing_dofs = [(np.array([4 * (b.node - 1), 4 * (b.node - 1) + 1]), b)
                               for b in rotor.bearings]
         self.speed_dependent = any(b.speed_dependent for b in rotor.bearings)
-        self._check_supported()
+        if require_support:
+            self._check_supported()
 
     # ------------------------------------------------------------------ indexing
     def dof(self, node: int, name: str) -> int:

@@ -37,6 +37,35 @@ def dynamic_stiffness(system: RotorSystem, speeds) -> np.ndarray:
     return d
 
 
+def _load(system: RotorSystem, w: np.ndarray, forces):
+    """Right-hand side and offset: the response is ``offset + D^-1 rhs``.
+
+    For a :class:`~rotorfe.forcing.ForcingVectors` the bow is taken out analytically:
+    ``q = b + p`` with ``D p = w^2 (f0 - i f90) - (K_bearing - w^2 M + i w (C + w G)) b``,
+    which avoids the large, nearly cancelling shaft forces ``K_shaft b`` of a stiff shaft.
+    """
+    from .forcing import ForcingVectors
+    if isinstance(forces, ForcingVectors):
+        b = forces.bow_phasor
+        ww = w[:, None]
+        unb = ww**2 * (forces.f0 - 1j * forces.f90)
+        if not np.any(b):
+            return unb, None
+        if system.speed_dependent:
+            kb = np.stack([system.bearing_matrices(float(x))[0] @ b for x in w])
+            cb = np.stack([(system.C_shaft + system.bearing_matrices(float(x))[1]) @ b
+                           for x in w])
+        else:
+            kb = np.broadcast_to(system.K_bearing0 @ b, unb.shape)
+            cb = np.broadcast_to(system.C(0.0) @ b, unb.shape)
+        mb = system.M @ b
+        gb = system.G @ b
+        rhs = unb - (kb - ww**2 * mb + 1j * ww * (cb + ww * gb))
+        return rhs, b
+    f = forces(w) if callable(forces) else np.asarray(forces, dtype=complex)
+    return np.broadcast_to(f, (w.size, system.ndof)), None
+
+
 def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
     """Complex synchronous response ``Q(w)`` of every DOF.
 
@@ -45,9 +74,10 @@ def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
     system : RotorSystem
     speeds : array_like
         Increasing speeds w (rad/s).
-    forces : array_like of complex or callable
-        ``F``, shape (ndof,) for a speed-independent load or (n_speeds, ndof); or a callable
-        ``forces(speeds) -> (n_speeds, ndof)``.  Units N and N m.
+    forces : ForcingVectors, array_like of complex, or callable
+        A :class:`~rotorfe.forcing.ForcingVectors` (unbalance and bow, the bow handled
+        without cancellation); or ``F``, shape (ndof,) for a speed-independent load or
+        (n_speeds, ndof); or a callable ``forces(speeds) -> (n_speeds, ndof)``.  N and N m.
 
     Returns
     -------
@@ -55,13 +85,14 @@ def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
         Shape (n_speeds, ndof) complex; translations in m, rotations in rad.
     """
     w = check_speed_grid(speeds)
-    f = forces(w) if callable(forces) else np.asarray(forces, dtype=complex)
-    f = np.broadcast_to(f, (w.size, system.ndof))
+    f, offset = _load(system, w, forces)
     out = np.empty((w.size, system.ndof), dtype=complex)
     for start in range(0, w.size, _CHUNK):
         sl = slice(start, start + _CHUNK)
         d = dynamic_stiffness(system, w[sl])
         out[sl] = np.linalg.solve(d, f[sl][..., None])[..., 0]
+    if offset is not None:
+        out += offset
     return out
 
 
@@ -71,8 +102,7 @@ def harmonic_response_block(system: RotorSystem, speeds, forces) -> np.ndarray:
     Returns ``Q = qc - i qs`` so it compares directly with :func:`harmonic_response`.
     """
     w_all = check_speed_grid(speeds)
-    f_all = forces(w_all) if callable(forces) else np.asarray(forces, dtype=complex)
-    f_all = np.broadcast_to(f_all, (w_all.size, system.ndof))
+    f_all, offset = _load(system, w_all, forces)
     n = system.ndof
     out = np.empty((w_all.size, n), dtype=complex)
     for i, w in enumerate(w_all):
@@ -83,4 +113,6 @@ def harmonic_response_block(system: RotorSystem, speeds, forces) -> np.ndarray:
         fs = -f_all[i].imag
         q = np.linalg.solve(a, np.concatenate([fc, fs]))
         out[i] = q[:n] - 1j * q[n:]
+    if offset is not None:
+        out += offset
     return out

@@ -19,7 +19,7 @@ import numpy as np
 
 from .exceptions import ModelError
 from .model import (Balancing, Bearing, Damping, Disc, Limit, Material, Probe, Reference,
-                    Rotor, ShaftElement)
+                    ReferenceModes, Rotor, ShaftElement)
 
 SCHEMA_VERSION = 1
 
@@ -38,7 +38,8 @@ _BALANCING_KEYS = {"plane_node", "operating_speed_hz", "slow_roll_speed_hz",
                    "measurement_speed_hz", "limits"}
 _LIMIT_KEYS = {"node", "allowable_m", "condition"}
 _LIMIT_CONDITIONS = ("first_critical", "slow_roll")
-_REFERENCE_KEYS = {"citation", "modal_hz", "modal_labels", "notes"}
+_REFERENCE_KEYS = {"citation", "modes", "notes"}
+_REFERENCE_MODES_KEYS = {"speed_hz", "frequency_hz", "labels"}
 
 
 def models_dir() -> Path:
@@ -189,8 +190,13 @@ def rotor_from_dict(data: dict, source: str = "") -> Rotor:
         timoshenko = False
 
     materials = _materials(ck, data.get("materials", {}))
-    elements = _elements(ck, ck.array_list(data, "elements", ""), materials)
-    n_nodes = len(elements) + 1 if elements else 0
+    element_entries = ck.array_list(data, "elements", "")
+    elements = _elements(ck, element_entries, materials)
+    # Count nodes from what the file declares, valid or not, so that one bad element does
+    # not turn every later node reference into a second, misleading problem.
+    declared = sum(e.get("count", 1) if isinstance(e, dict) and isinstance(e.get("count", 1), int)
+                   and not isinstance(e.get("count", 1), bool) else 1 for e in element_entries)
+    n_nodes = declared + 1 if element_entries else 0
 
     def node_ok(value, path):
         if value is not None and n_nodes and not 1 <= value <= n_nodes:
@@ -255,21 +261,30 @@ def rotor_from_dict(data: dict, source: str = "") -> Rotor:
     reference = Reference()
     if "reference" in data:
         r = ck.keys(data["reference"], _REFERENCE_KEYS, "reference")
-        modal = r.get("modal_hz", [])
-        labels = r.get("modal_labels", [])
-        if not isinstance(modal, list) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in modal):
-            ck.add("reference.modal_hz", f"expected an array of numbers, got {modal!r}")
-            modal = []
-        if not isinstance(labels, list) or not all(isinstance(v, str) for v in labels):
-            ck.add("reference.modal_labels", f"expected an array of strings, got {labels!r}")
-            labels = []
-        if labels and len(labels) != len(modal):
-            ck.add("reference.modal_labels",
-                   f"expected {len(modal)} labels (one per modal_hz), got {len(labels)}")
+        ref_modes = []
+        for i, rm in enumerate(ck.array_list(r, "modes", "reference")):
+            path = f"reference.modes[{i}]"
+            rm = ck.keys(rm, _REFERENCE_MODES_KEYS, path)
+            speed = ck.number(rm, "speed_hz", path, required=True, nonnegative=True)
+            freqs = rm.get("frequency_hz", [])
+            labels = rm.get("labels", [])
+            if not isinstance(freqs, list) or not freqs or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) for v in freqs):
+                ck.add(f"{path}.frequency_hz",
+                       f"expected a non-empty array of numbers, got {freqs!r}")
+                continue
+            if not isinstance(labels, list) or not all(isinstance(v, str) for v in labels):
+                ck.add(f"{path}.labels", f"expected an array of strings, got {labels!r}")
+                continue
+            if labels and len(labels) != len(freqs):
+                ck.add(f"{path}.labels", f"expected {len(freqs)} labels (one per "
+                                         f"frequency_hz), got {len(labels)}")
+                continue
+            if speed is not None:
+                ref_modes.append(ReferenceModes(float(speed), tuple(float(v) for v in freqs),
+                                                tuple(labels)))
         reference = Reference(citation=ck.string(r, "citation", "reference", default=""),
-                              modal_hz=tuple(float(v) for v in modal),
-                              modal_labels=tuple(labels),
+                              modes=tuple(ref_modes),
                               notes=ck.string(r, "notes", "reference", default=""))
 
     if not elements and not any(p.startswith("elements") for p in ck.problems):

@@ -211,12 +211,20 @@ class Damping:
 
 
 @dataclass(frozen=True)
+class ReferenceModes:
+    """Published natural frequencies at one speed (Hz), in increasing order."""
+
+    speed_hz: float
+    frequency_hz: tuple[float, ...]
+    labels: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Reference:
     """Published reference results kept with a model, for display beside ours."""
 
     citation: str = ""
-    modal_hz: tuple[float, ...] = ()
-    modal_labels: tuple[str, ...] = ()
+    modes: tuple[ReferenceModes, ...] = ()
     notes: str = ""
 
 

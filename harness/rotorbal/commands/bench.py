@@ -1,0 +1,28 @@
+"""``rotorbal bench``: performance figures, medians of several runs."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="benchmarks (medians of several runs)")
+    p.add_argument("--repeats", type=int, default=7, help="runs per benchmark (default 7)")
+    p.add_argument("--only", action="append", metavar="NAME",
+                   help="run only this benchmark (repeatable)")
+    p.add_argument("--json", action="store_true", help="print {name_with_unit: value} JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from rotorbal.bench import run as run_bench
+    progress = None if args.json else (lambda n: print(f"  running {n} ...", file=sys.stderr))
+    results = run_bench(repeats=args.repeats, only=args.only, progress=progress)
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return 0
+    print(f"medians of {args.repeats} runs")
+    for k, v in results.items():
+        print(f"  {k:<40} {v:12.3f}")
+    return 0
