@@ -10,6 +10,8 @@ from rotorfe import Excitation, PointUnbalance, forcing_vectors, harmonic_respon
 from rotorfe.exceptions import ForcingError
 from rotorfe.phasor import to_amp_lag
 
+from rotorbal.phasor_io import phasor_set_from_response, write_phasor_csv
+
 from ._common import add_model_argument, load_system, parse_speed_grid
 
 
@@ -21,7 +23,13 @@ def register(sub) -> None:
     p.add_argument("--unbalance", action="append", default=[], metavar="NODE:KG_M:DEG",
                    help="point unbalance: node, mass x radius (kg m), angle (deg, in the "
                         "rotor frame from the keyphasor mark, with rotation); repeatable")
-    p.add_argument("--csv", metavar="FILE", help="write the probe phasors as CSV")
+    for name, what in (("ecc-x", "eccentricity X(z)"), ("ecc-y", "eccentricity Y(z)"),
+                       ("bow-x", "bow X(z)"), ("bow-y", "bow Y(z)")):
+        p.add_argument(f"--{name}", metavar="C0,C1,...", default="",
+                       help=f"{what}: coefficients of z^0..z^m (m per m^i), z from node 1 (m)")
+    p.add_argument("--csv", metavar="FILE",
+                   help="write the probe phasors as CSV (node,direction,speed_hz,"
+                        "amplitude_um,phase_deg), the file 'rotorbal identify' reads")
     p.set_defaults(func=run)
 
 
@@ -38,60 +46,51 @@ def parse_unbalance(text: str) -> PointUnbalance:
     return PointUnbalance(node=node, mass_radius=me, angle=math.radians(deg))
 
 
+def parse_coefficients(text: str, option: str) -> tuple[float, ...]:
+    if not text:
+        return ()
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ForcingError(f"{option}: expected comma-separated numbers C0,C1,..., got "
+                           f"{text!r}") from None
+    if len(values) > 6:
+        raise ForcingError(f"{option}: expected at most 6 coefficients (degree 5), got "
+                           f"{len(values)}")
+    bad = [v for v in values if not math.isfinite(v)]
+    if bad:
+        raise ForcingError(f"{option}: expected finite numbers, got {bad[0]!r} in {text!r}")
+    return values
+
+
 def excitation_from_args(args) -> Excitation:
-    return Excitation(points=tuple(parse_unbalance(u) for u in args.unbalance))
-
-
-def probe_response(system, speeds_hz, excitation):
-    """Complex x and y response at every probe: two arrays (n_speeds, n_probes) (m)."""
-    fv = forcing_vectors(system, excitation)
-    q = harmonic_response(system, 2 * np.pi * speeds_hz, fv.phasor)
-    ix = [system.dof(p.node, "u") for p in system.rotor.probes]
-    iy = [system.dof(p.node, "v") for p in system.rotor.probes]
-    return q[:, ix], q[:, iy]
+    return Excitation(points=tuple(parse_unbalance(u) for u in args.unbalance),
+                      ecc_x=parse_coefficients(args.ecc_x, "--ecc-x"),
+                      ecc_y=parse_coefficients(args.ecc_y, "--ecc-y"),
+                      bow_x=parse_coefficients(args.bow_x, "--bow-x"),
+                      bow_y=parse_coefficients(args.bow_y, "--bow-y"))
 
 
 def run(args) -> int:
     system = load_system(args.model)
     speeds = parse_speed_grid(args.speeds)
+    if speeds[0] <= 0:
+        from rotorfe.exceptions import SpeedGridError
+        raise SpeedGridError(f"--speeds: expected speeds > 0 Hz, got {speeds[0]:g}")
     exc = excitation_from_args(args)
-    qx, qy = probe_response(system, speeds, exc)
-    rows = []
-    for i, s in enumerate(speeds):
-        for j, p in enumerate(system.rotor.probes):
-            for d, q in (("x", qx), ("y", qy)):
-                amp, lag = to_amp_lag(q[i, j])
-                rows.append((p.node, d, float(s), float(amp) * 1e6, float(lag)))
+    q = harmonic_response(system, 2 * np.pi * speeds, forcing_vectors(system, exc))
+    pset = phasor_set_from_response(system, q, speeds)
     if args.csv:
-        write_rows(args.csv, rows)
+        write_phasor_csv(args.csv, pset)
+    probes = system.rotor.probes
     print(f"{system.rotor.name}: 1X response (um 0-peak / deg lag)")
-    header = f"{'speed_hz':>9} " + " ".join(f"{p.name + '_' + d:>16}" for p in
-                                            system.rotor.probes for d in "xy")
-    print(header)
+    print(f"{'speed_hz':>9} " + " ".join(f"{p.name + '_' + d:>16}" for p in probes
+                                        for d in "xy"))
     step = max(1, len(speeds) // 20)
-    n = len(system.rotor.probes)
-    for i in range(0, len(speeds), step):
-        cells = rows[i * 2 * n:(i + 1) * 2 * n]
-        print(f"{speeds[i]:9.2f} " + " ".join(f"{a:9.2f}/{ph:6.1f}" for _, _, _, a, ph in cells))
+    for s in speeds[::step]:
+        cells = [pset.value(p.node, d, float(s)) for p in probes for d in "xy"]
+        amp, lag = to_amp_lag(cells)
+        print(f"{s:9.2f} " + " ".join(f"{a * 1e6:9.2f}/{ph:6.1f}" for a, ph in zip(amp, lag)))
     if args.csv:
         print(f"wrote {args.csv}")
     return 0
-
-
-def write_rows(path, rows) -> None:
-    """Phasor CSV: node,direction,speed_hz,amplitude_um,phase_deg (atomic write)."""
-    import csv
-    import os
-    import tempfile
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(suffix=".csv", dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["node", "direction", "speed_hz", "amplitude_um", "phase_deg"])
-            for node, d, s, a, ph in rows:
-                w.writerow([node, d, f"{s:.10g}", f"{a:.10g}", f"{ph:.10g}"])
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
