@@ -45,6 +45,11 @@ class Modes:
     shapes: np.ndarray
     shaft_energy_fraction: np.ndarray
 
+    @property
+    def natural_frequency_hz(self) -> np.ndarray:
+        """Undamped-equivalent natural frequency |lambda| / 2 pi (Hz)."""
+        return np.abs(self.eigenvalues) / (2 * np.pi)
+
     def to_json(self) -> str:
         return json.dumps({"speed_hz": self.speed / (2 * np.pi), "modes": [
             {"frequency_hz": float(f), "damping_ratio": float(z), "whirl": str(w)}

@@ -27,17 +27,18 @@ def run(args) -> int:
     m = modes(system, 2 * np.pi * args.speed, n_modes=args.count)
     if args.json:
         print(json.dumps({"model": rotor.name, "speed_hz": args.speed, "modes": [
-            {"frequency_hz": float(f), "damping_ratio": float(z), "whirl": str(w),
-             "shaft_energy_fraction": float(e)}
-            for f, z, w, e in zip(m.frequency_hz, m.damping_ratio, m.whirl,
-                                  m.shaft_energy_fraction)]}, indent=2))
+            {"frequency_hz": float(f), "natural_frequency_hz": float(fn),
+             "damping_ratio": float(z), "whirl": str(w), "shaft_energy_fraction": float(e)}
+            for f, fn, z, w, e in zip(m.frequency_hz, m.natural_frequency_hz, m.damping_ratio,
+                                      m.whirl, m.shaft_energy_fraction)]}, indent=2))
         return 0
     print(f"{rotor.name}: damped modes at {args.speed:g} Hz ({args.speed * 60:g} rpm)")
-    print(f"{'#':>3} {'frequency_hz':>13} {'damping_ratio':>14} {'whirl':>9} "
+    print(f"{'#':>3} {'damped_hz':>10} {'natural_hz':>11} {'damping_ratio':>14} {'whirl':>9} "
           f"{'shaft_energy':>13}")
-    for i, (f, z, w, e) in enumerate(zip(m.frequency_hz, m.damping_ratio, m.whirl,
-                                         m.shaft_energy_fraction), 1):
-        print(f"{i:>3} {f:13.3f} {z:14.4f} {w:>9} {e:13.3f}")
+    for i, (f, fn, z, w, e) in enumerate(zip(m.frequency_hz, m.natural_frequency_hz,
+                                             m.damping_ratio, m.whirl,
+                                             m.shaft_energy_fraction), 1):
+        print(f"{i:>3} {f:10.3f} {fn:11.3f} {z:14.4f} {w:>9} {e:13.3f}")
     ref = _reference_at(rotor, args.speed)
     if ref is not None:
         print()
@@ -57,15 +58,17 @@ def comparison_table(system, ref) -> str:
     m = modes(system, 2 * np.pi * ref.speed_hz, n_modes=max(2 * len(ref.frequency_hz), 8))
     rotor = system.rotor
     lines = [f"Published reference ({rotor.reference.citation}) at {ref.speed_hz:g} Hz:",
-             f"{'mode':<16} {'reference_hz':>13} {'rotorbal_hz':>12} {'diff_pct':>9}"]
+             f"{'mode':<16} {'reference_hz':>13} {'damped_hz':>10} {'diff_pct':>9} "
+             f"{'natural_hz':>11} {'diff_pct':>9}"]
     used = set()
     for j, fr in enumerate(ref.frequency_hz):
         order = np.argsort(np.abs(m.frequency_hz - fr))
         k = next(int(i) for i in order if int(i) not in used)
         used.add(k)
         label = ref.labels[j] if ref.labels else f"{j + 1}"
-        ours = m.frequency_hz[k]
-        lines.append(f"{label:<16} {fr:13.2f} {ours:12.2f} {100 * (ours - fr) / fr:+9.2f}")
+        ours, nat = m.frequency_hz[k], m.natural_frequency_hz[k]
+        lines.append(f"{label:<16} {fr:13.2f} {ours:10.2f} {100 * (ours - fr) / fr:+9.2f} "
+                     f"{nat:11.2f} {100 * (nat - fr) / fr:+9.2f}")
     if rotor.reference.notes:
         lines.append("Note: " + rotor.reference.notes)
     return "\n".join(lines)
