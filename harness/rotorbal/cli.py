@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 
+from rotorbal.exceptions import RotorbalError
 from rotorfe.exceptions import RotorError
 
 # Module names under rotorbal.commands, in the order shown by ``rotorbal --help``.
@@ -20,6 +21,7 @@ COMMANDS = (
     "campbell",
     "response",
     "bench",
+    "phasors",
 )
 
 
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except RotorError as exc:
+    except (RotorError, RotorbalError) as exc:
         print(f"rotorbal {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
