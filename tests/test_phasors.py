@@ -357,6 +357,9 @@ def test_table_outputs(tmp_path):
         table.revs = 2
     with pytest.raises(ValueError):
         table.phasors[0, 0] = 0.0
+    assert table.index("n1y") == 1
+    with pytest.raises(PhasorError, match="not in the table"):
+        table.index("n2x")
     path = tmp_path / "t.csv"
     table.to_csv(path)
     with open(path, newline="") as fh:
@@ -458,6 +461,8 @@ def test_bad_options_are_refused():
         extract_phasors(t, {}, keyphasor=kp)
     with pytest.raises(PhasorError, match="pulse keyphasors only"):
         keyphasor_marks(t, kp, kind="timestamp", threshold=1.0)
+    with pytest.raises(PhasorError, match="pulse keyphasors only"):
+        extract_phasors(t, sig, keyphasor=kp, hysteresis=0.1)
     with pytest.raises(PhasorError, match="hysteresis"):
         marks_from_pulse(t, kp, hysteresis=-1.0)
 

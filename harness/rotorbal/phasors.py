@@ -488,9 +488,8 @@ def extract_phasors(time_s, probes, *, keyphasor, kind="timestamp", threshold=No
     y = np.column_stack([check_channel(probes[p], t.size, name=p) for p in names])
     kp = check_channel(keyphasor, t.size, name=keyphasor_name)
     locations = map_probes(names, mapping)
-    marks = keyphasor_marks(t, kp, kind=kind, name=keyphasor_name,
-                            **({"threshold": threshold, "hysteresis": hysteresis, "edge": edge}
-                               if kind == "pulse" else {}))
+    marks = keyphasor_marks(t, kp, kind=kind, threshold=threshold, hysteresis=hysteresis,
+                            edge=edge, name=keyphasor_name)
     irregular, expected = irregular_revolutions(marks, tol=period_tol, name=keyphasor_name)
     if irregular.any():
         idx = np.flatnonzero(irregular)
