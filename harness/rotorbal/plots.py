@@ -39,7 +39,7 @@ def save_figure(fig, path, dpi: int = 120) -> None:
 
 def plot_campbell(cb, ax=None, *, title: str | None = None, orders=(1.0,)):
     """Campbell diagram: tracked natural frequencies and the synchronous line(s)."""
-    ax = _axes(ax)
+    ax = _axes(ax, figsize=(8.5, 4.5))
     s = cb.speeds_hz
     styles = {"forward": "-", "backward": "--", "mixed": ":"}
     for j in range(cb.frequency_hz.shape[1]):
@@ -59,7 +59,7 @@ def plot_campbell(cb, ax=None, *, title: str | None = None, orders=(1.0,)):
     ax.set_xlabel("rotor speed (Hz)")
     ax.set_ylabel("natural frequency (Hz)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=2, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     if title:
         ax.set_title(title)
     return ax
