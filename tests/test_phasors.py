@@ -322,9 +322,15 @@ def test_average_dwells_gives_one_phasor_per_probe_per_dwell():
 
 
 def test_map_probes():
-    names = ["probe3_x", "n7y", "node12_x_um", "keyway", "other"]
+    names = ["n3x", "n7y", "node12_x_um", "keyway", "other"]
     locs = map_probes(names, {"other": "5:Y"})
     assert locs == ((3, "x"), (7, "y"), (12, "x"), None, (5, "y"))
+    # probe<k> is the k-th probe of the model (the FMU's output names), not node k.
+    assert map_probes(["probe3_x", "probe1_y"], probe_nodes=[1, 4, 7, 9, 12]) == \
+        ((7, "x"), (1, "y"))
+    assert map_probes(["probe3_x"]) == (None,)
+    with pytest.raises(PhasorError, match="which has 5 probes"):
+        map_probes(["probe6_x"], probe_nodes=[1, 4, 7, 9, 12])
     assert map_probes(["n7x"], {"n7x": (2, "y")}) == ((2, "y"),)
     with pytest.raises(PhasorError, match="not among the probes"):
         map_probes(names, {"missing": "1:x"})

@@ -53,7 +53,9 @@ UM = 1e-6
 # Factor from a probe unit to metres; "V" needs the sensitivity (see probe_scale).
 PROBE_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "V": None}
 _MAX_CONDITION = 1e6
-_NAME_RE = re.compile(r"(?:node|probe|n|p)[_-]?(\d+)[_-]?([xy])(?:[_-].*)?", re.IGNORECASE)
+_NAME_RE = re.compile(r"(?:node|n)[_-]?(\d+)[_-]?([xy])(?:[_-].*)?", re.IGNORECASE)
+# ``probe<k>_x``: the k-th probe of the model (1-based, model order), as the FMU names outputs.
+_PROBE_RE = re.compile(r"probe[_-]?(\d+)[_-]?([xy])(?:[_-].*)?", re.IGNORECASE)
 
 
 # ----------------------------------------------------------------------------- results
@@ -339,12 +341,13 @@ def _parse_location(probe, value):
     return node_i, direction
 
 
-def map_probes(names, mapping=None):
+def map_probes(names, mapping=None, *, probe_nodes=None):
     """Node and direction of each probe, from an explicit mapping or the probe names.
 
-    Names such as ``probe3_x``, ``p3x``, ``n7x``, ``node7_y`` or ``n7x_um`` are read as
-    node 7 (1-based), direction x/y.  An explicit mapping wins over the name; a probe neither
-    mapped nor named that way gets None.
+    Names such as ``n7x``, ``node7_y`` or ``n7x_um`` are read as node 7 (1-based), direction
+    x/y.  Names such as ``probe3_x`` (the FMU's outputs) are the 3rd probe of the model, read
+    through ``probe_nodes``; without it they stay unmapped.  An explicit mapping wins over
+    the name; a probe neither mapped nor named that way gets None.
 
     Parameters
     ----------
@@ -352,6 +355,9 @@ def map_probes(names, mapping=None):
         Probe names.
     mapping : mapping of str to (int, str) or str, optional
         ``{probe: (node, "x"|"y")}`` or ``{probe: "NODE:DIR"}``.
+    probe_nodes : sequence of int, optional
+        1-based nodes of the model's probes in model order (``[p.node for p in
+        rotor.probes]``), to read ``probe<k>_x`` names.
 
     Returns
     -------
@@ -374,6 +380,17 @@ def map_probes(names, mapping=None):
     for name in names:
         if name in mapping:
             out.append(_parse_location(name, mapping[name]))
+            continue
+        pm = _PROBE_RE.fullmatch(name)
+        if pm is not None:
+            k = int(pm.group(1))
+            if probe_nodes is None:
+                out.append(None)
+            elif not 1 <= k <= len(probe_nodes):
+                raise PhasorError(f"probe {name!r} is probe {k} of the model, which has "
+                                  f"{len(probe_nodes)} probes (expected 1..{len(probe_nodes)})")
+            else:
+                out.append((int(probe_nodes[k - 1]), pm.group(2).lower()))
             continue
         m = _NAME_RE.fullmatch(name)
         if m is None:
@@ -422,7 +439,8 @@ def _describe(marks, idx, expected):
 
 def extract_phasors(time_s, probes, *, keyphasor, kind="timestamp", threshold=None,
                     hysteresis=None, edge="rising", revs=1, drift=False, interp="cubic",
-                    period_tol=0.1, mapping=None, time_name="time", keyphasor_name="keyphasor"):
+                    period_tol=0.1, mapping=None, probe_nodes=None, time_name="time",
+                    keyphasor_name="keyphasor"):
     """1X phasors per window of revolutions (the synchronous tracking filter).
 
     Parameters
@@ -450,6 +468,8 @@ def extract_phasors(time_s, probes, *, keyphasor, kind="timestamp", threshold=No
         Relative speed deviation beyond which a revolution counts as irregular.
     mapping : mapping, optional
         Probe to (node, direction), see :func:`map_probes`.
+    probe_nodes : sequence of int, optional
+        Nodes of the model's probes in model order, to map ``probe<k>_x`` names.
     time_name, keyphasor_name : str
         Channel names for messages.
 
@@ -487,7 +507,7 @@ def extract_phasors(time_s, probes, *, keyphasor, kind="timestamp", threshold=No
     names = tuple(probes)
     y = np.column_stack([check_channel(probes[p], t.size, name=p) for p in names])
     kp = check_channel(keyphasor, t.size, name=keyphasor_name)
-    locations = map_probes(names, mapping)
+    locations = map_probes(names, mapping, probe_nodes=probe_nodes)
     marks = keyphasor_marks(t, kp, kind=kind, threshold=threshold, hysteresis=hysteresis,
                             edge=edge, name=keyphasor_name)
     irregular, expected = irregular_revolutions(marks, tol=period_tol, name=keyphasor_name)

@@ -59,7 +59,10 @@ def register(sub):
                         "skipped (default 0.1)")
     p.add_argument("--map", nargs="+", action="extend", default=[], metavar="COL=NODE:DIR",
                    help="map a probe column to a node (1-based) and direction x|y; names like "
-                        "n7x, node7_y, probe3_x are mapped automatically")
+                        "n7x, node7_y are mapped automatically, and probe3_x (the FMU's "
+                        "outputs: the model's 3rd probe) with --model")
+    p.add_argument("--model", metavar="MODEL",
+                   help="rotor model whose probe list maps probe<k>_x/_y columns to nodes")
     p.add_argument("--slow-roll", type=float, metavar="HZ",
                    help="subtract each probe's phasor at this speed (Hz)")
     p.add_argument("--slow-roll-band", type=float, metavar="HZ",
@@ -120,6 +123,10 @@ def run(args: argparse.Namespace) -> int:
         raise PhasorError(f"--probes {args.probes!r}: expected comma-separated column names")
     scale = probe_scale(args.probe_unit, sensitivity_mv_per_um=args.sensitivity)
     mapping = _mapping(args.map)
+    probe_nodes = None
+    if args.model:
+        from rotorfe import load_model
+        probe_nodes = [p.node for p in load_model(args.model).probes]
     out = args.out
     for opt, path in (("--out", out), ("--solver-out", args.solver_out)):
         if path is not None and not path.parent.is_dir():
@@ -139,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
         table = phasors_from_csv(args.data, time=args.time, keyphasor=args.keyphasor,
                                  probes=probes, scale=scale, kind=args.keyphasor_kind,
                                  revs=args.revs, drift=args.drift, period_tol=args.period_tol,
-                                 mapping=mapping, **options)
+                                 mapping=mapping, probe_nodes=probe_nodes, **options)
     for w in caught:
         print(f"rotorbal phasors: warning: {w.message}", file=sys.stderr)
     if args.slow_roll is not None:
