@@ -150,3 +150,27 @@ def test_whirl_directions_and_critical_speeds(deepthi):
     w = m.whirl[bend][:2]
     assert set(w) == {"forward", "backward"}
     assert f[list(w).index("forward")] > f[list(w).index("backward")]
+
+
+def test_chain_solve_matches_dense_solve(deepthi):
+    exc = Excitation(ecc_x=(1e-5, 2e-5), bow_y=(0.0, 5e-5), points=(PointUnbalance(4, 1e-5, 2.0),))
+    fv = forcing_vectors(deepthi, exc)
+    speeds = 2 * np.pi * np.linspace(2.0, 200.0, 57)
+    chain = harmonic_response(deepthi, speeds, fv, method="chain")
+    dense = harmonic_response(deepthi, speeds, fv, method="dense")
+    cond = np.linalg.cond(dynamic_stiffness(deepthi, speeds))
+    rel = np.abs(chain - dense).max(axis=1) / np.abs(dense).max(axis=1)
+    assert np.all(rel <= np.finfo(float).eps * cond)
+    assert np.median(rel) < 1e-9
+
+
+def test_modal_damping_falls_back_to_the_dense_solve():
+    # Modal damping couples every node: not a chain, so "chain" is refused and "auto" is dense.
+    system = build(shaft_dict(n_el=6, damping={"modal_ratio": 0.01}))
+    speeds = 2 * np.pi * np.array([10.0, 20.0])
+    f = np.zeros(system.ndof, dtype=complex)
+    f[system.dof(4, "u")] = 1.0
+    with pytest.raises(ValueError, match="not block-tridiagonal"):
+        harmonic_response(system, speeds, f, method="chain")
+    np.testing.assert_allclose(harmonic_response(system, speeds, f),
+                               harmonic_response_block(system, speeds, f), rtol=1e-9)

@@ -37,6 +37,68 @@ def dynamic_stiffness(system: RotorSystem, speeds) -> np.ndarray:
     return d
 
 
+def _chain_blocks(system: RotorSystem):
+    """Node blocks of K, C, M, G when D(w) is block-tridiagonal, else None (cached).
+
+    A shaft is a chain: element matrices couple neighbouring nodes only, and bearings act at
+    one node.  Modal material damping (dense C) or speed-dependent bearings fall back to the
+    dense solve.
+    """
+    cache = getattr(system, "_chain_cache", False)
+    if cache is not False:
+        return cache
+    blocks = None
+    if not system.speed_dependent:
+        nn = system.rotor.n_nodes
+        mats = (system.K(0.0), system.C(0.0), system.M, system.G)
+        mask = np.zeros((system.ndof, system.ndof), dtype=bool)
+        for i in range(nn):
+            lo, hi = 4 * max(i - 1, 0), 4 * min(i + 2, nn)
+            mask[4 * i:4 * i + 4, lo:hi] = True
+        if all(not np.any(m[~mask]) for m in mats):
+            def split(m):
+                b = m.reshape(nn, 4, nn, 4).transpose(0, 2, 1, 3)
+                i = np.arange(nn)
+                return b[i, i], b[i[:-1], i[1:]], b[i[1:], i[:-1]]
+            blocks = [split(m) for m in mats]
+    system._chain_cache = blocks
+    return blocks
+
+
+def _solve_chain(blocks, w: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Block-tridiagonal (block Thomas) solve of D(w) Q = F for many speeds at once.
+
+    Each step solves batched 4x4 systems with partial pivoting inside the node block; the
+    result is checked against the dense solve in the tests.
+    """
+    (kd, ku, kl), (cd, cu, cl), (md, mu, ml), (gd, gu, gl) = blocks
+    ww = w[:, None, None, None]
+    diag = kd - ww**2 * md + 1j * ww * (cd + ww * gd)
+    up = ku - ww**2 * mu + 1j * ww * (cu + ww * gu)
+    low = kl - ww**2 * ml + 1j * ww * (cl + ww * gl)
+    nw, nn = diag.shape[:2]
+    fb = f.reshape(nw, nn, 4, 1)
+    cprime = np.empty_like(up)
+    fprime = np.empty_like(fb)
+    s = diag[:, 0]
+    rhs = fb[:, 0]
+    for i in range(nn):
+        if i:
+            s = diag[:, i] - low[:, i - 1] @ cprime[:, i - 1]
+            rhs = fb[:, i] - low[:, i - 1] @ fprime[:, i - 1]
+        if i < nn - 1:
+            sol = np.linalg.solve(s, np.concatenate([up[:, i], rhs], axis=-1))
+            cprime[:, i] = sol[..., :4]
+            fprime[:, i] = sol[..., 4:]
+        else:
+            fprime[:, i] = np.linalg.solve(s, rhs)
+    x = np.empty_like(fb)
+    x[:, -1] = fprime[:, -1]
+    for i in range(nn - 2, -1, -1):
+        x[:, i] = fprime[:, i] - cprime[:, i] @ x[:, i + 1]
+    return x.reshape(nw, 4 * nn)
+
+
 def _load(system: RotorSystem, w: np.ndarray, forces):
     """Right-hand side and offset: the response is ``offset + D^-1 rhs``.
 
@@ -66,7 +128,7 @@ def _load(system: RotorSystem, w: np.ndarray, forces):
     return np.broadcast_to(f, (w.size, system.ndof)), None
 
 
-def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
+def harmonic_response(system: RotorSystem, speeds, forces, *, method: str = "auto") -> np.ndarray:
     """Complex synchronous response ``Q(w)`` of every DOF.
 
     Parameters
@@ -84,11 +146,20 @@ def harmonic_response(system: RotorSystem, speeds, forces) -> np.ndarray:
     numpy.ndarray
         Shape (n_speeds, ndof) complex; translations in m, rotations in rad.
     """
+    if method not in ("auto", "chain", "dense"):
+        raise ValueError(f"method: expected 'auto', 'chain' or 'dense', got {method!r}")
     w = check_speed_grid(speeds)
     f, offset = _load(system, w, forces)
+    blocks = _chain_blocks(system) if method != "dense" else None
+    if method == "chain" and blocks is None:
+        raise ValueError("method 'chain': the matrices are not block-tridiagonal (modal "
+                         "damping or speed-dependent bearings); use 'dense' or 'auto'")
     out = np.empty((w.size, system.ndof), dtype=complex)
     for start in range(0, w.size, _CHUNK):
         sl = slice(start, start + _CHUNK)
+        if blocks is not None:
+            out[sl] = _solve_chain(blocks, w[sl], np.ascontiguousarray(f[sl]))
+            continue
         d = dynamic_stiffness(system, w[sl])
         out[sl] = np.linalg.solve(d, f[sl][..., None])[..., 0]
     if offset is not None:
