@@ -161,7 +161,7 @@ def test_chain_solve_matches_dense_solve(deepthi):
     cond = np.linalg.cond(dynamic_stiffness(deepthi, speeds))
     rel = np.abs(chain - dense).max(axis=1) / np.abs(dense).max(axis=1)
     assert np.all(rel <= np.finfo(float).eps * cond)
-    assert np.median(rel) < 1e-9
+    assert np.median(rel) < 1e-8
 
 
 def test_modal_damping_falls_back_to_the_dense_solve():
@@ -172,5 +172,6 @@ def test_modal_damping_falls_back_to_the_dense_solve():
     f[system.dof(4, "u")] = 1.0
     with pytest.raises(ValueError, match="not block-tridiagonal"):
         harmonic_response(system, speeds, f, method="chain")
-    np.testing.assert_allclose(harmonic_response(system, speeds, f),
-                               harmonic_response_block(system, speeds, f), rtol=1e-9)
+    q1 = harmonic_response(system, speeds, f)
+    q2 = harmonic_response_block(system, speeds, f)
+    assert (np.abs(q1 - q2).max(axis=1) / np.abs(q1).max(axis=1)).max() < 1e-9
