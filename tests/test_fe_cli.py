@@ -1,0 +1,76 @@
+"""The FE command line: modal, campbell, response, bench."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from rotorbal.cli import main
+from rotorfe import RotorSystem, load_model, modes
+
+
+def test_modal_json_lists_both_branches_sorted(capsys):
+    assert main(["modal", "--speed", "100", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["model"] == "deepthikumar2013" and data["speed_hz"] == 100.0
+    f = [m["frequency_hz"] for m in data["modes"]]
+    assert f == sorted(f)
+    assert {"forward", "backward"} <= {m["whirl"] for m in data["modes"]}
+    ours = modes(RotorSystem(load_model("deepthikumar2013")), 2 * np.pi * 100).frequency_hz
+    np.testing.assert_allclose(f, ours[:len(f)])
+
+
+def test_modal_text_shows_table2_and_the_rigid_body_caveat(capsys):
+    assert main(["modal"]) == 0
+    out = capsys.readouterr().out
+    for label in ("cylindrical", "conical", "first bending", "second bending"):
+        assert label in out
+    assert "161.40" in out and "471.80" in out
+    assert "do not follow from the printed support data" in out
+
+
+def test_campbell_json_and_png(tmp_path, capsys):
+    png = tmp_path / "c.png"
+    assert main(["campbell", "--max-speed", "200", "--count", "21", "--png", str(png),
+                 "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["speeds_hz"]) == 21
+    crit = [c for c in data["critical_speeds_1x"] if c["whirl"] == "forward"
+            and c["speed_hz"] > 100]
+    assert 150 < crit[0]["speed_hz"] < 180
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_campbell_refuses_bad_speed(capsys):
+    assert main(["campbell", "--max-speed", "-5"]) == 2
+    assert "expected a speed > 0 Hz" in capsys.readouterr().err
+
+
+def test_response_csv_round_trip_units(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    assert main(["response", "--speeds", "50:150:3", "--unbalance", "7:1e-4:90",
+                 "--csv", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == "node,direction,speed_hz,amplitude_um,phase_deg"
+    assert len(lines) == 1 + 3 * 5 * 2
+    from rotorbal.phasor_io import read_phasor_csv
+    pset = read_phasor_csv(out)
+    assert pset.speeds_hz == (50.0, 100.0, 150.0)
+
+
+def test_response_refuses_bad_unbalance(capsys):
+    assert main(["response", "--speeds", "10:20:2", "--unbalance", "7:abc:0"]) == 2
+    assert "expected NODE:KG_M:DEG" in capsys.readouterr().err
+    assert main(["response", "--speeds", "10:20:2", "--unbalance", "30:1e-4:0"]) == 2
+    assert "node in 1..12" in capsys.readouterr().err
+
+
+def test_disc_inertia_from_dimensions():
+    rotor = load_model("deepthikumar2013")
+    d = rotor.discs[0]
+    od, bore = 0.083, 0.062
+    assert d.polar_inertia == pytest.approx(0.350 * (od**2 + bore**2) / 8)
+    t = 0.350 / (7850 * np.pi / 4 * (od**2 - bore**2))
+    assert d.diametral_inertia == pytest.approx(d.polar_inertia / 2 + 0.350 * t**2 / 12)
