@@ -56,26 +56,33 @@ class Modes:
             for f, z, w in zip(self.frequency_hz, self.damping_ratio, self.whirl)]})
 
 
-def classify_whirl(shape: np.ndarray, speed: float = 1.0, tol: float = 1e-3) -> str:
-    """Whirl direction of a mode shape: forward, backward or mixed.
+def classify_whirl(shapes: np.ndarray, speed: float = 1.0, tol: float = 1e-3):
+    """Whirl direction of mode shapes: forward, backward or mixed.
 
-    Nodes whose orbit is below ``tol`` of the largest are ignored.
+    Parameters
+    ----------
+    shapes : numpy.ndarray
+        (ndof,) or (ndof, n_modes) complex shapes.
+    speed : float
+        Rotor speed (rad/s); its sign sets what "forward" means.
+    tol : float
+        Nodes whose orbit is below ``tol`` of the mode's largest are ignored.
+
+    Returns
+    -------
+    str or numpy.ndarray of str
     """
-    u = shape[0::4]
-    v = shape[1::4]
-    w = whirl_components(u, v)
-    if speed < 0:
-        fwd, bwd = w.backward, w.forward
-    else:
-        fwd, bwd = w.forward, w.backward
+    single = shapes.ndim == 1
+    v = shapes[:, None] if single else shapes
+    w = whirl_components(v[0::4], v[1::4])
+    fwd, bwd = (w.backward, w.forward) if speed < 0 else (w.forward, w.backward)
     size = fwd + bwd
-    keep = size > tol * size.max()
-    f = fwd[keep] > bwd[keep]
-    if f.all():
-        return "forward"
-    if not f.any():
-        return "backward"
-    return "mixed"
+    keep = size > tol * size.max(axis=0, keepdims=True)
+    f = fwd > bwd
+    all_f = np.all(f | ~keep, axis=0)
+    no_f = ~np.any(f & keep, axis=0)
+    out = np.where(all_f, "forward", np.where(no_f, "backward", "mixed"))
+    return str(out[0]) if single else out
 
 
 def modes(system: RotorSystem, speed: float = 0.0, *, n_modes: int | None = None) -> Modes:
@@ -116,10 +123,9 @@ def modes(system: RotorSystem, speed: float = 0.0, *, n_modes: int | None = None
     imax = np.abs(trans).argmax(axis=0)
     peak = trans[imax, np.arange(trans.shape[1])]
     vec = vec / peak
-    whirl = np.array([classify_whirl(vec[:, j], speed) for j in range(vec.shape[1])])
-    kb = k - system.K_shaft
-    e_shaft = np.real(np.einsum("ij,ik,kj->j", vec.conj(), system.K_shaft, vec))
-    e_brg = np.real(np.einsum("ij,ik,kj->j", vec.conj(), kb, vec))
+    whirl = classify_whirl(vec, speed)
+    e_shaft = np.real(np.sum(vec.conj() * (system.K_shaft @ vec), axis=0))
+    e_brg = np.real(np.sum(vec.conj() * ((k - system.K_shaft) @ vec), axis=0))
     frac = e_shaft / np.where(e_shaft + e_brg > 0, e_shaft + e_brg, 1.0)
     return Modes(speed=float(speed), eigenvalues=lam, frequency_hz=lam.imag / (2 * np.pi),
                  damping_ratio=-lam.real / np.abs(lam), whirl=whirl, shapes=vec,
