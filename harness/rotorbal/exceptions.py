@@ -76,3 +76,26 @@ class CorrectionError(_ProblemsError):
 
 class IllConditionedWarning(UserWarning):
     """A least-squares identification is ill-conditioned (condition number above threshold)."""
+
+
+# --- run-ups and the balancing workflow (issue 5) --------------------------------------------
+class SimulationError(RotorbalError, RuntimeError):
+    """An FMU run failed: the FMU is missing or unreadable, or an FMI call returned an error
+    (the message gives the simulation time and communication step)."""
+
+
+class FMUVariableError(RotorbalError, ValueError):
+    """A start value names no settable FMU variable, or its value is not of the variable's
+    type (e.g. ``--set ecc_x_0=abc``)."""
+
+
+class ModelMismatchError(RotorbalError, ValueError):
+    """A rotor model does not match the FMU (probe or bearing count, unknown model)."""
+
+
+class ProfileError(RotorbalError, ValueError):
+    """A speed profile is unusable (bad speed, time, rate or dwell)."""
+
+
+class WorkflowError(RotorbalError, ValueError):
+    """The balancing workflow cannot run with the options given."""

@@ -1,0 +1,279 @@
+"""report.md, report.json and the PNG plots of a balancing run (:mod:`rotorbal.workflow`).
+
+Units at this edge: um 0-peak, deg, Hz, g mm; the Norms of eq. 32 in um m^0.5.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from rotorfe.eccentricity import evaluate
+from rotorfe.phasor import to_amp_lag
+
+UM = 1e-6
+
+
+def _norms(ident) -> dict:
+    return {"norm_x_um_sqrt_m": ident.norm_x / UM, "norm_y_um_sqrt_m": ident.norm_y / UM,
+            "norm_resultant_um_sqrt_m": ident.norm / UM}
+
+
+def _table(measures) -> list[dict]:
+    d = measures.dwell_table
+    amp, lag = to_amp_lag(d.phasors)
+    rows = []
+    for p, (node, direction) in enumerate(d.locations):
+        for w in range(d.n_windows):
+            rows.append({"node": node, "direction": direction,
+                         "speed_hz": float(d.speed_hz[w]), "amplitude_um": amp[p, w] / UM,
+                         "phase_deg": float(lag[p, w])})
+    return rows
+
+
+def _run_dict(result, m) -> dict:
+    return {
+        "peak_um": m.peak / UM, "peak_speed_hz": m.peak_speed_hz,
+        "peak_probe_x_um": m.peak_probe / UM, "control_node": result.control_node,
+        "slow_roll_um": {str(n): v / UM for n, v in m.slow_roll.items()},
+        "slow_roll_speed_hz": result.settings.slow_roll_hz,
+        "norms": _norms(m.identification),
+        "identified_x_coeffs": list(m.identification.x_coeffs),
+        "identified_y_coeffs": list(m.identification.y_coeffs),
+        "dwell_phasors": _table(m),
+        "checks": result.checks(m),
+        "pass": all(c["pass"] for c in result.checks(m)),
+        "fmu_wall_s": m.run.metadata["wall_s"],
+        "simulated_s": m.run.metadata["simulated_s"],
+    }
+
+
+def result_dict(result) -> dict:
+    """The JSON document of a :class:`~rotorbal.workflow.BalanceResult`."""
+    corr = result.correction
+    ids = result.id_subtract
+    doc = {
+        "model": result.model,
+        "demo": result.demo,
+        "planted": {"note": ("planted by the demo (FMU parameters, SI: m per m^i, z from node 1"
+                             " in m)" if result.demo else "FMU start values given by the user"),
+                    "values": result.planted},
+        "fmu": result.fmu,
+        "profile": result.profile.to_dict(),
+        "output_interval_s": result.settings.output_interval_s,
+        "control_node": result.control_node,
+        "plane_node": result.plane_node,
+        "applied": result.applied,
+        "correction": corr.to_dict(),
+        "corrections": {"paper": result.paper.to_dict(), "optimal": result.optimal.to_dict()},
+        "amplification_factor": result.paper.amplification_factor,
+        "identification": {
+            "subtract": ids.to_dict(), "joint": result.id_joint.to_dict(),
+            "condition_number": ids.condition_number_scaled,
+            "condition_number_joint": result.id_joint.condition_number_scaled,
+        },
+        "condition_number": ids.condition_number_scaled,
+        "before": _run_dict(result, result.before),
+        "after": _run_dict(result, result.after),
+        "after_other": (None if result.after_other is None
+                        else _run_dict(result, result.after_other)),
+        "limits": [{"node": lim.node, "allowable_um": lim.allowable / UM,
+                    "condition": lim.condition} for lim in result.limits],
+        "pass": all(c["pass"] for c in result.checks()),
+        "wall_s": result.wall_s,
+        "warnings": list(result.warnings),
+    }
+    return _finite(doc)
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return _finite(obj.item())
+    return obj
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _poly(c) -> str:
+    terms = [f"{v:+.4g} z^{i}" if i > 1 else (f"{v:+.4g} z" if i == 1 else f"{v:.4g}")
+             for i, v in enumerate(c)]
+    return " ".join(reversed(terms)) if terms else "0"
+
+
+def markdown(result, doc: dict, plots: dict) -> str:
+    """The text of report.md."""
+    b, a = doc["before"], doc["after"]
+    c = doc["correction"]
+    pc, oc = doc["corrections"]["paper"], doc["corrections"]["optimal"]
+    s = result.settings
+    lines = [f"# Balancing report: {result.model}", ""]
+    if result.demo:
+        lines += ["**Demo.** The unbalance and bow below are *planted* in the FMU (they are what "
+                  "the rotor is built with); the workflow does not know them and identifies them "
+                  "from the probe readings.", ""]
+    lines += ["## Rotor as run (FMU start values, SI)", "",
+              "| parameter | value |", "|---|---|"]
+    lines += [f"| `{k}` | {v:.6g} |" if isinstance(v, float) else f"| `{k}` | {v} |"
+              for k, v in result.planted.items()]
+    px = [result.planted.get(f"ecc_x_{i}", 0.0) for i in range(6)]
+    py = [result.planted.get(f"ecc_y_{i}", 0.0) for i in range(6)]
+    lines += ["", f"Eccentricity X(z) = {_poly(np.trim_zeros(np.array(px), 'b'))} m, "
+              f"Y(z) = {_poly(np.trim_zeros(np.array(py), 'b'))} m (z in m from node 1).", "",
+              f"FMU: `{result.fmu['path']}`, GUID `{result.fmu['guid']}`, version "
+              f"{result.fmu['version'] or 'n/a'}.", "",
+              "## Procedure", "",
+              f"Profile: {result.profile.description} (output interval "
+              f"{s.output_interval_s * 1e3:g} ms).  Phasors: 1X tracking filter per revolution "
+              "keyed on the FMU's keyphasor time; dwells averaged (median).  Identification "
+              f"(paper §3.1, degree {s.degree}) from the {s.slow_roll_hz:g} Hz and "
+              f"{s.measurement_hz:g} Hz dwells; the paper's slow-roll subtraction and the joint "
+              "bow + eccentricity fit.", "",
+              "## Result", "",
+              "| | before | after | limit |", "|---|---|---|---|",
+              f"| node {result.control_node} peak through the critical (um, orbit semi-major "
+              f"axis) | {b['peak_um']:.1f} at {b['peak_speed_hz']:.1f} Hz | {a['peak_um']:.1f} "
+              f"at {a['peak_speed_hz']:.1f} Hz | "
+              f"{next((x['allowable_um'] for x in doc['limits'] if x['condition'] == 'first_critical'), float('nan')):.0f} |"]
+    for lim in doc["limits"]:
+        if lim["condition"] == "slow_roll":
+            n = str(lim["node"])
+            lines.append(f"| node {n} at {s.slow_roll_hz:g} Hz (um) | "
+                         f"{b['slow_roll_um'].get(n, float('nan')):.1f} | "
+                         f"{a['slow_roll_um'].get(n, float('nan')):.1f} | "
+                         f"{lim['allowable_um']:.0f} |")
+    lines += [f"| Norm ||X|| (um m^0.5) | {b['norms']['norm_x_um_sqrt_m']:.2f} | "
+              f"{a['norms']['norm_x_um_sqrt_m']:.2f} | |",
+              f"| Norm ||Y|| (um m^0.5) | {b['norms']['norm_y_um_sqrt_m']:.2f} | "
+              f"{a['norms']['norm_y_um_sqrt_m']:.2f} | |",
+              f"| Norm resultant (um m^0.5) | {b['norms']['norm_resultant_um_sqrt_m']:.2f} | "
+              f"{a['norms']['norm_resultant_um_sqrt_m']:.2f} | |", "",
+              f"**Verdict: {'PASS' if doc['pass'] else 'FAIL'}** against the model's limits "
+              "after the correction.", ""]
+    for chk in result.checks():
+        lines.append(f"- node {chk['node']} {chk['where']}: {chk['value_um']:.1f} um vs "
+                     f"{chk['allowable_um']:.0f} um: {'pass' if chk['pass'] else 'FAIL'}")
+    lines += ["", "## Corrections at node " + str(result.plane_node), "",
+              "| method | g mm | angle (deg) | predicted peak after (um) | applied |",
+              "|---|---|---|---|---|",
+              f"| paper (eq. 33-35, Acr = {pc['amplification_factor']:.3f}) | "
+              f"{pc['mass_radius_g_mm']:.2f} | {pc['angle_deg']:.1f} | "
+              f"{pc['peak_after_um']:.1f} | {'yes' if result.applied == 'paper' else 'no'} |",
+              f"| model-based (minimax over {oc['band_hz'][0]:.0f}-{oc['band_hz'][1]:.0f} Hz) | "
+              f"{oc['mass_radius_g_mm']:.2f} | {oc['angle_deg']:.1f} | "
+              f"{oc['peak_after_um']:.1f} | {'yes' if result.applied == 'optimal' else 'no'} |",
+              "",
+              f"Applied for the verification run: **{c['method']}**, {c['mass_radius_g_mm']:.2f} "
+              f"g mm at {c['angle_deg']:.1f} deg (rotor frame, from the keyphasor mark in the "
+              "direction of rotation).  "
+              + ("The model-based correction is applied because it minimises the predicted peak "
+                 "of the identified rotor (eccentricity and bow) over the critical band with the "
+                 "slow-roll limit as a constraint; the paper's correction divides the modal "
+                 "unbalance by the amplification factor Acr (eq. 34) and so only removes the "
+                 "fraction 1/Acr of it, and it ignores the bow's own resonant response."
+                 if result.applied == "optimal" else
+                 "The paper's correction is applied as asked (--apply paper)."), ""]
+    if doc["after_other"] is not None:
+        o = doc["after_other"]
+        lines += [f"Verification with the other correction as well: node "
+                  f"{result.control_node} peak {o['peak_um']:.1f} um at "
+                  f"{o['peak_speed_hz']:.1f} Hz; "
+                  + ", ".join(f"node {k} at {s.slow_roll_hz:g} Hz {v:.1f} um"
+                              for k, v in o["slow_roll_um"].items() if any(
+                                  str(x["node"]) == k and x["condition"] == "slow_roll"
+                                  for x in doc["limits"])) + ".", ""]
+    ident = doc["identification"]
+    lines += ["## Identification", "",
+              f"Scaled condition number of the reduced response matrix: "
+              f"{ident['condition_number']:.3g} (subtract), "
+              f"{ident['condition_number_joint']:.3g} (joint).  Relative residuals "
+              f"{ident['subtract']['relative_residual']:.3g} and "
+              f"{ident['joint']['relative_residual']:.3g}.", "",
+              f"- subtract: X(z) = {_poly(result.id_subtract.x_coeffs)} m, "
+              f"Y(z) = {_poly(result.id_subtract.y_coeffs)} m",
+              f"- joint: X(z) = {_poly(result.id_joint.x_coeffs)} m, "
+              f"Y(z) = {_poly(result.id_joint.y_coeffs)} m",
+              f"- after the correction (subtract): X(z) = "
+              f"{_poly(result.after.identification.x_coeffs)} m, Y(z) = "
+              f"{_poly(result.after.identification.y_coeffs)} m", ""]
+    sweep = sweep_effect(result)
+    if sweep:
+        lines += ["## Sweep-rate effect", "",
+                  f"The run-up passes the critical at {s.sweep_rate_hz_per_s:g} Hz/s.  The "
+                  f"steady-state (harmonic) prediction of the identified rotor peaks at "
+                  f"{sweep['harmonic_peak_um']:.1f} um at {sweep['harmonic_peak_hz']:.1f} Hz; "
+                  f"the run-up shows {sweep['runup_peak_um']:.1f} um at "
+                  f"{sweep['runup_peak_hz']:.1f} Hz ("
+                  f"{100 * (sweep['runup_peak_um'] / sweep['harmonic_peak_um'] - 1):+.1f} % in "
+                  f"amplitude, {sweep['runup_peak_hz'] - sweep['harmonic_peak_hz']:+.1f} Hz in "
+                  "speed).  A run-up at a finite rate peaks lower and later than the steady "
+                  "state, more so the faster the sweep; away from resonance the two agree.", ""]
+    lines += ["## Dwell phasors (um 0-peak / deg lag)", "",
+              "| node | dir | speed (Hz) | before | after |", "|---|---|---|---|---|"]
+    after_rows = {(r["node"], r["direction"], round(r["speed_hz"])): r for r in a["dwell_phasors"]}
+    for r in b["dwell_phasors"]:
+        ar = after_rows.get((r["node"], r["direction"], round(r["speed_hz"])))
+        lines.append(f"| {r['node']} | {r['direction']} | {r['speed_hz']:.2f} | "
+                     f"{r['amplitude_um']:.1f} / {r['phase_deg']:.0f} | "
+                     + (f"{ar['amplitude_um']:.1f} / {ar['phase_deg']:.0f}" if ar else "") + " |")
+    lines += ["", "## Plots", ""]
+    lines += [f"- {title}: ![{title}]({name})" for title, name in plots.items()]
+    lines += ["", "## Wall time (s)", ""]
+    lines += [f"- {k}: {v:.1f}" for k, v in result.wall_s.items()]
+    if result.warnings:
+        lines += ["", "## Warnings", ""] + [f"- {w}" for w in result.warnings]
+    lines += ["", "Conventions: amplitudes 0-peak; phase = lag from the keyphasor mark to the "
+              "positive peak (0..360 deg); peak = orbit semi-major axis from the x and y probes.",
+              ""]
+    return "\n".join(lines)
+
+
+def sweep_effect(result) -> dict | None:
+    """Harmonic peak of the identified rotor against the run-up peak at the control node."""
+    try:
+        pred = result.optimal.before
+        p, hz = pred.peak(result.control_node)
+    except Exception:  # noqa: BLE001 - optional section
+        return None
+    return {"harmonic_peak_um": p / UM, "harmonic_peak_hz": hz,
+            "runup_peak_um": result.before.peak / UM, "runup_peak_hz": result.before.peak_speed_hz}
+
+
+def write_report(result, out_dir) -> dict:
+    """Write report.md, report.json and the PNG plots into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        ``{"report_md": path, "report_json": path, "plots": {title: path}}``.
+    """
+    from rotorbal import plots
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = plots.balance_plots(result, out)
+    doc = result_dict(result)
+    doc["sweep_effect"] = sweep_effect(result)
+    doc["plots"] = {k: os.path.basename(v) for k, v in written.items()}
+    md = markdown(result, doc, doc["plots"])
+    _atomic_write(out / "report.json", json.dumps(doc, indent=1) + "\n")
+    _atomic_write(out / "report.md", md)
+    return {"report_md": str(out / "report.md"), "report_json": str(out / "report.json"),
+            "plots": written}
