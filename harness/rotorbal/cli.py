@@ -22,6 +22,8 @@ COMMANDS = (
     "response",
     "bench",
     "phasors",
+    "runup",
+    "balance",
 )
 
 

@@ -676,9 +676,9 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
     for k, base in enumerate(info.probes):
         for d in ("x", "y"):
             names[f"node{nodes[k]}_{d}"] = (f"{base}_{d}", (nodes[k], d))
-    extra_names = [n for n in ("revolutions",) if n in info.variables]
-    extra_names += sorted(n for n in info.variables
-                          if re.fullmatch(r"bearing\d+_force_[xy]", n))
+    extra_names = sorted(n for n in info.variables
+                         if re.fullmatch(r"bearing\d+_force_[xy]", n)
+                         and info.variables[n][1] == "Real")
     out_vars = ["angle", "keyphasor_time"] + [v[0] for v in names.values()] + extra_names
     missing = [n for n in out_vars if n not in info.variables]
     if missing:

@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rotorbal.exceptions import FMUVariableError, WorkflowError
-from rotorbal.runup import (RunupResult, SpeedProfile, build_profile, coerce_start_values,
-                            read_fmu_info, run_runup)
+from rotorbal.runup import (RunupResult, SpeedProfile, build_profile, check_model,
+                            coerce_start_values, read_fmu_info, run_runup)
 
 DEMO_MODEL = "deepthikumar2013"
 # Planted in the demo (FMU parameters, SI: m per m^i with z from node 1 in m).  A cubic
@@ -255,29 +255,35 @@ def _measure(label, run: RunupResult, system, settings, control, sweep_start_s):
 
 
 def correction_start_values(info, correction, existing: dict) -> dict:
-    """FMU parameters of a correction (point unbalance at the plane), merged into ``existing``.
+    """FMU parameters of a correction (point unbalances at the planes), merged into ``existing``.
 
-    The FMU's point-unbalance parameters are found by name: ``unb<k>_node``,
-    ``unb<k>_mass_radius`` (kg m) and ``unb<k>_angle`` (rad); the first slot not already used
-    by ``existing`` takes each correction mass.
+    The FMU's point-unbalance slots are ``unbalance<k>_node`` (0 for none),
+    ``unbalance<k>_mass_radius`` (kg m) and ``unbalance<k>_angle`` (rad); each correction
+    mass takes the first slot not already used by ``existing``.
+
+    Raises
+    ------
+    WorkflowError
+        The FMU has no (or too few free) point-unbalance slots.
     """
-    slots = sorted({int(n[3:].split("_")[0]) for n in info.variables
-                    if n.startswith("unb") and n.endswith("_mass_radius")
-                    and n[3:].split("_")[0].isdigit()})
+    import re
+    slots = sorted(int(m.group(1)) for n in info.variables
+                   if (m := re.fullmatch(r"unbalance(\d+)_mass_radius", n)))
     if not slots:
         raise WorkflowError(f"FMU {info.path}: no point-unbalance parameters "
-                            "(unb<k>_node, unb<k>_mass_radius, unb<k>_angle) to apply the "
-                            "correction with")
-    used = {k for k in slots if float(existing.get(f"unb{k}_mass_radius", 0.0) or 0.0) != 0.0}
+                            "(unbalance<k>_node, _mass_radius, _angle) to apply the correction "
+                            "with")
+    used = {k for k in slots if int(existing.get(f"unbalance{k}_node", 0) or 0) != 0
+            or float(existing.get(f"unbalance{k}_mass_radius", 0.0) or 0.0) != 0.0}
     free = [k for k in slots if k not in used]
     if len(free) < len(correction.masses):
         raise WorkflowError(f"FMU {info.path}: {len(free)} free point-unbalance slot(s) for "
                             f"{len(correction.masses)} correction mass(es)")
     out = dict(existing)
     for k, m in zip(free, correction.masses):
-        out[f"unb{k}_node"] = int(m.node)
-        out[f"unb{k}_mass_radius"] = float(m.mass_radius)
-        out[f"unb{k}_angle"] = float(m.angle)
+        out[f"unbalance{k}_node"] = int(m.node)
+        out[f"unbalance{k}_mass_radius"] = float(m.mass_radius)
+        out[f"unbalance{k}_angle"] = float(m.angle)
     return coerce_start_values(info, out)
 
 
@@ -330,6 +336,7 @@ def run_balance(fmu, *, model: str | None = None, start_values=None,
     rotor = load_model(model)
     system = RotorSystem(rotor)
     info = read_fmu_info(fmu)
+    check_model(info, rotor)
     values_checked = coerce_start_values(info, values)
     s = settings or BalanceSettings()
     bal = rotor.balancing
@@ -422,4 +429,5 @@ def _model_param(info, model):
     if "model" not in info.variables:
         raise FMUVariableError(f"FMU {info.path}: no 'model' parameter; cannot select model "
                                f"{model!r}")
-    return str(model)
+    import os
+    return os.path.abspath(model) if os.path.isfile(model) else str(model)

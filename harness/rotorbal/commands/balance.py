@@ -1,0 +1,64 @@
+"""``rotorbal balance``: the paper's balancing procedure end to end through the FMU."""
+
+from __future__ import annotations
+
+import sys
+
+DEFAULT_FMU = "dist/RotorBearing.fmu"
+DEFAULT_OUT = "out/balance"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("balance", help="balance a rotor through the FMU: dwells, phasors, "
+                                       "identification, correction, verification run-up, report")
+    p.add_argument("model", nargs="?", default=None,
+                   help="bundled model name or TOML path (default: the demo, deepthikumar2013 "
+                        "with a planted unbalance and bow)")
+    add_options(p)
+    p.set_defaults(func=run)
+
+
+def add_options(p) -> None:
+    p.add_argument("--fmu", default=DEFAULT_FMU, help=f"the FMU (default {DEFAULT_FMU})")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="FMU parameter of the rotor as built (SI), e.g. --set ecc_x_0=2e-5 "
+                        "(repeatable; replaces the demo's planted values)")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                   help=f"output directory (default {DEFAULT_OUT})")
+    p.add_argument("--apply", choices=("optimal", "paper"), default="optimal",
+                   help="correction applied for the verification run (default optimal)")
+    p.add_argument("--verify-both", action="store_true",
+                   help="also run the FMU with the other correction")
+    p.add_argument("--sweep-rate", type=float, default=None, metavar="HZ_PER_S",
+                   help="run-up rate through the critical (Hz/s, default 10)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    from rotorbal.report import write_report
+    from rotorbal.runup import parse_set_options
+    from rotorbal.workflow import BalanceSettings, run_balance
+    values = parse_set_options(args.set)
+    settings = BalanceSettings(apply=args.apply, verify_both=args.verify_both)
+    if args.sweep_rate is not None:
+        settings = replace(settings, sweep_rate_hz_per_s=args.sweep_rate)
+    result = run_balance(args.fmu, model=args.model, start_values=values, settings=settings,
+                         progress=None if not args.no_progress else False)
+    paths = write_report(result, args.out)
+    doc = result.to_dict()
+    c = doc["correction"]
+    print(f"model {result.model}{' (demo: planted unbalance and bow)' if result.demo else ''}")
+    print(f"correction ({c['method']}) at node {result.plane_node}: "
+          f"{c['mass_radius_g_mm']:.2f} g mm at {c['angle_deg']:.1f} deg")
+    for label in ("before", "after"):
+        r = doc[label]
+        sr = ", ".join(f"node {k} {v:.1f} um" for k, v in r["slow_roll_um"].items()
+                       if k in {str(x["node"]) for x in doc["limits"]})
+        print(f"{label:>6}: node {result.control_node} peak {r['peak_um']:.1f} um at "
+              f"{r['peak_speed_hz']:.1f} Hz; at {result.settings.slow_roll_hz:g} Hz {sr}")
+    print(f"verdict: {'PASS' if doc['pass'] else 'FAIL'}; wall time "
+          f"{result.wall_s['total_s']:.1f} s", file=sys.stderr)
+    print(f"report: {paths['report_md']} (and report.json, {len(paths['plots'])} plots)")
+    return 0 if doc["pass"] else 1
