@@ -122,8 +122,8 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
             i = tab.index(p)
             a1.plot(tab.speed_hz[order], tab.amplitude[i][order] / 1e-6, styles[ti % 4],
                     color=colors[pi % 10], lw=1.0, label=f"{p} {lab}")
-            a2.plot(tab.speed_hz[order], tab.phase_deg[i][order], styles[ti % 4],
-                    color=colors[pi % 10], lw=0.8)
+            a2.plot(*_break_wraps(tab.speed_hz[order], tab.phase_deg[i][order]),
+                    styles[ti % 4], color=colors[pi % 10], lw=0.8)
     a1.set_ylabel("1X amplitude (um 0-peak)")
     a2.set_ylabel("phase lag (deg)")
     a2.set_ylim(0, 360)
@@ -137,6 +137,14 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
     if path is not None:
         save_figure(fig, path)
     return a1
+
+
+def _break_wraps(x, phase_deg):
+    """Insert NaN where a 0..360 phase wraps, so the line is not drawn across the plot."""
+    x = np.asarray(x, float)
+    y = np.asarray(phase_deg, float)
+    cut = np.flatnonzero(np.abs(np.diff(y)) > 180.0) + 1
+    return np.insert(x, cut, np.nan), np.insert(y, cut, np.nan)
 
 
 def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, path=None):
@@ -164,8 +172,8 @@ def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, pa
             i = tab.index(p)
             ax.plot(np.deg2rad(tab.phase_deg[i][order]), tab.amplitude[i][order] / 1e-6,
                     styles[ti % 4], color=f"C{pi % 10}", lw=0.9, label=f"{p} {lab}")
-    ax.set_title((title + "\n") if title else "" + "1X polar: radius um 0-peak, angle phase "
-                 "lag (deg)", fontsize=9)
+    head = (title + "\n") if title else ""
+    ax.set_title(head + "1X polar: radius um 0-peak, angle = phase lag (deg)", fontsize=9)
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.12), ncol=len(tables))
     if path is not None:
         save_figure(fig, path)
@@ -231,9 +239,11 @@ def plot_orbits(runs, node, speeds_hz, *, labels=None, path=None, title: str | N
     for k, s in enumerate(speeds_hz):
         ax = axes[0, k]
         for i, (run, lab) in enumerate(zip(runs, labels)):
-            j = int(np.argmin(np.abs(run.speed_hz - s)))
+            near = np.flatnonzero(np.abs(run.speed_hz - s) <= max(0.5, 0.005 * s))
+            j = int(near[near.size // 2]) if near.size else int(np.argmin(np.abs(run.speed_hz - s)))
             n = max(int(round(1.0 / max(s, 1e-9) / (run.time_s[1] - run.time_s[0]))), 2)
-            lo, hi = max(j - n // 2, 0), min(j + n // 2 + 1, run.time_s.size)
+            lo = int(np.clip(j - n // 2, 0, max(run.time_s.size - n - 1, 0)))
+            hi = min(lo + n + 1, run.time_s.size)
             ax.plot(run.probe(node, "x")[lo:hi] / 1e-6, run.probe(node, "y")[lo:hi] / 1e-6,
                     color=f"C{i}", lw=1.0, label=lab)
             ax.plot(run.probe(node, "x")[lo] / 1e-6, run.probe(node, "y")[lo] / 1e-6, "o",

@@ -701,6 +701,7 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
     slave = None
     step = 0
     t = 0.0
+    phase = "init"
     wall0 = _time.perf_counter()
     try:
         extract(info.path, unzipdir)
@@ -717,6 +718,7 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
         refs = [vr[n] for n in out_vars]
         rec = np.empty((n_steps + 1, len(refs)))
         rec[0] = slave.getReal(refs)
+        phase = "steps"
         for step in range(n_steps):
             t = float(t_grid[step])
             slave.setReal(speed_vr, [float(omega[step])])
@@ -732,8 +734,10 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
         slave.terminate()
     except FMICallException as exc:
         detail = f"; FMU said: {' | '.join(messages[-3:])}" if messages else ""
-        raise SimulationError(f"FMU {info.path}: {exc} at t = {t:.6g} s (communication step "
-                              f"{step + 1} of {n_steps}, output interval {dt:g} s){detail}"
+        where = (f"during initialisation (t = {t:.6g} s)" if phase == "init" else
+                 f"at t = {t:.6g} s (communication step {step + 1} of {n_steps}, output "
+                 f"interval {dt:g} s)")
+        raise SimulationError(f"FMU {info.path}: {str(exc).rstrip('.')} {where}{detail}"
                               ) from exc
     except OSError as exc:
         raise SimulationError(f"FMU {info.path}: cannot load ({exc})") from exc

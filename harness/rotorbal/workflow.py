@@ -36,12 +36,15 @@ from rotorbal.runup import (RunupResult, SpeedProfile, build_profile, check_mode
 
 DEMO_MODEL = "deepthikumar2013"
 # Planted in the demo (FMU parameters, SI: m per m^i with z from node 1 in m).  A cubic
-# eccentricity of the paper's size (tens of um) and a parabolic bow of ~16 um at mid-span.
+# eccentricity of the paper's size (tens of um) and a parabolic bow of ~16 um at mid-span;
+# harmonic solution: node-7 peak ~437 um at 167 Hz uncorrected.
 DEMO_PLANTED = {
     "ecc_x_0": 2.0e-5, "ecc_x_1": -1.0e-4, "ecc_x_2": 2.0e-4, "ecc_x_3": -1.0e-4,
     "ecc_y_0": 1.0e-5, "ecc_y_1": -5.0e-5, "ecc_y_2": 1.0e-4, "ecc_y_3": -5.0e-5,
     "bow_x_1": 5.0e-5, "bow_x_2": -4.0e-5,
     "bow_y_1": -2.5e-5, "bow_y_2": 2.0e-5,
+    # the probes of a real rig are not clean: 1 um rms white noise on every probe sample
+    "probe_noise": 1.0e-6, "noise_seed": 1,
 }
 APPLY_CHOICES = ("optimal", "paper")
 UM = 1e-6
@@ -84,7 +87,7 @@ class BalanceSettings:
     sweep_from_fraction: float = 0.8
     output_interval_s: float = 2.5e-4
     apply: str = "optimal"
-    verify_both: bool = False
+    verify_both: bool = True
     degree: int = 3
 
 

@@ -12,7 +12,7 @@ import importlib
 import statistics
 from typing import Callable, Iterable
 
-SUITES = ("rotorbal.bench.fe",)
+SUITES = ("rotorbal.bench.fe", "rotorbal.bench.balance")
 
 
 def run(repeats: int = 5, only: Iterable[str] | None = None,

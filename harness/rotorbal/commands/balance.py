@@ -27,8 +27,10 @@ def add_options(p) -> None:
                    help=f"output directory (default {DEFAULT_OUT})")
     p.add_argument("--apply", choices=("optimal", "paper"), default="optimal",
                    help="correction applied for the verification run (default optimal)")
-    p.add_argument("--verify-both", action="store_true",
-                   help="also run the FMU with the other correction")
+    p.add_argument("--verify-both", action="store_true", default=True,
+                   help="(default) also run the FMU with the other correction")
+    p.add_argument("--verify-applied-only", dest="verify_both", action="store_false",
+                   help="verify only the applied correction")
     p.add_argument("--sweep-rate", type=float, default=None, metavar="HZ_PER_S",
                    help="run-up rate through the critical (Hz/s, default 10)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

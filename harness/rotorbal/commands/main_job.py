@@ -1,16 +1,20 @@
-"""``rotorbal main``: the main job run by ``./build.sh run``."""
+"""``rotorbal main``: the main job run by ``./build.sh run``: the balancing demo.
+
+Runs ``rotorbal balance`` with no model (deepthikumar2013 with the planted unbalance and bow
+of :data:`rotorbal.workflow.DEMO_PLANTED`) and writes the report to ``out/balance``.
+"""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
-from . import modal
+from . import balance
 
 
 def register(sub) -> None:
-    p = sub.add_parser("main", help="the main job (what ./build.sh run does)")
-    p.set_defaults(func=run)
+    p = sub.add_parser("main", help="the main job (what ./build.sh run does): the balancing "
+                                    "demo, report in out/balance")
+    balance.add_options(p)
+    p.set_defaults(func=run, model=None)
 
 
 def run(args) -> int:
-    return modal.run(SimpleNamespace(model="deepthikumar2013", speed=0.0, count=8, json=False))
+    return balance.run(args)

@@ -1,0 +1,115 @@
+"""CI's before/after balancing run through the FMU, the report, and the workflow's bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from fmu_fixture import fmu_path
+from rotorbal.cli import main
+from rotorbal.exceptions import FMUVariableError, ModelMismatchError, WorkflowError
+from rotorbal.report import write_report
+from rotorbal.runup import read_fmu_info
+from rotorbal.workflow import (DEMO_PLANTED, BalanceSettings, correction_start_values,
+                               run_balance, workflow_profile)
+
+UM = 1e-6
+
+
+@pytest.fixture(scope="module")
+def fmu():
+    return str(fmu_path())
+
+
+@pytest.fixture(scope="module")
+def demo(fmu):
+    return run_balance(fmu, progress=False)
+
+
+def test_uncorrected_run_up_exceeds_the_limit_at_node_7(demo):
+    assert demo.demo and demo.control_node == 7
+    assert demo.before.peak > 200 * UM
+    # through the first bending critical (~165 Hz for this model)
+    assert 150.0 < demo.before.peak_speed_hz < 180.0
+
+
+def test_corrected_run_up_meets_both_limits(demo):
+    assert demo.after.peak < 200 * UM
+    assert demo.after.slow_roll[1] < 400 * UM
+    checks = demo.checks()
+    assert {c["node"] for c in checks} == {1, 7} and all(c["pass"] for c in checks)
+    assert not all(c["pass"] for c in demo.checks(demo.before))
+
+
+def test_identification_recovers_the_planted_eccentricity(demo):
+    """The joint fit (bow + eccentricity) recovers the planted cubic; the phasors come from the
+    FMU's time integration, so the bound is that of the solver's noise study (a few % of the
+    planted Norm), not round-off."""
+    ident = demo.id_joint
+    planted_x = np.array([DEMO_PLANTED.get(f"ecc_x_{i}", 0.0) for i in range(4)])
+    planted_y = np.array([DEMO_PLANTED.get(f"ecc_y_{i}", 0.0) for i in range(4)])
+    from rotorfe.eccentricity import norm
+    planted_norm = np.hypot(norm(planted_x, ident.length), norm(planted_y, ident.length))
+    err = np.hypot(norm(np.array(ident.x_coeffs) - planted_x, ident.length),
+                   norm(np.array(ident.y_coeffs) - planted_y, ident.length))
+    assert err < 0.05 * planted_norm
+    assert ident.well_conditioned
+    assert abs(ident.norm / planted_norm - 1) < 0.05
+
+
+def test_report_files_and_json_fields(demo, tmp_path):
+    paths = write_report(demo, tmp_path / "rep")
+    doc = json.loads((tmp_path / "rep" / "report.json").read_text())
+    assert doc["correction"]["mass_radius_g_mm"] > 0
+    assert 0 <= doc["correction"]["angle_deg"] < 360
+    assert doc["amplification_factor"] > 1
+    assert doc["before"]["peak_um"] == pytest.approx(demo.before.peak / UM)
+    assert doc["after"]["peak_um"] == pytest.approx(demo.after.peak / UM)
+    for k in ("before", "after"):
+        assert {"peak_um", "peak_speed_hz", "norms", "checks"} <= set(doc[k])
+        assert doc[k]["norms"]["norm_resultant_um_sqrt_m"] > 0
+    assert doc["condition_number"] == pytest.approx(demo.id_subtract.condition_number_scaled)
+    assert doc["pass"] is True and doc["before"]["pass"] is False
+    assert set(doc["corrections"]) == {"paper", "optimal"}
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "planted" in md and "PASS" in md
+    assert len(paths["plots"]) >= 7
+    for p in paths["plots"].values():
+        with open(p, "rb") as fh:
+            assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_correction_goes_into_the_point_unbalance_parameters(demo, fmu):
+    info = read_fmu_info(fmu)
+    vals = correction_start_values(info, demo.optimal, dict(DEMO_PLANTED))
+    m = demo.optimal.masses[0]
+    slot = [k for k, v in vals.items() if k.endswith("_mass_radius") and v == m.mass_radius]
+    assert len(slot) == 1
+    base = slot[0][: -len("_mass_radius")]
+    assert vals[f"{base}_node"] == m.node and vals[f"{base}_angle"] == m.angle
+    assert all(vals[k] == v for k, v in DEMO_PLANTED.items())
+
+
+def test_profile_passes_through_the_critical():
+    s = BalanceSettings(slow_roll_hz=20, measurement_hz=100, operating_hz=180)
+    p = workflow_profile(s, 165.0)
+    assert [d[0] for d in p.dwells] == [20.0, 100.0] and p.speed_hz[-1] == 180.0
+    with pytest.raises(WorkflowError, match="not above the first bending critical"):
+        workflow_profile(BalanceSettings(slow_roll_hz=20, measurement_hz=100,
+                                         operating_hz=150), 165.0)
+
+
+def test_balance_bad_input(fmu, tmp_path, capsys):
+    with pytest.raises(FMUVariableError, match="'ecc_z_0': no such variable"):
+        run_balance(fmu, start_values={"ecc_z_0": 1e-5})
+    with pytest.raises(FMUVariableError, match="expected a finite real"):
+        run_balance(fmu, start_values={"ecc_x_0": "lots"})
+    with pytest.raises(ModelMismatchError, match="does not match"):
+        run_balance(fmu, model="uniform_shaft", start_values={"ecc_x_0": 1e-5})
+    out = tmp_path / "b"
+    assert main(["balance", "--fmu", fmu, "--set", "ecc_x_0=x", "--out", str(out)]) == 2
+    assert "ecc_x_0" in capsys.readouterr().err and not out.exists()
+    assert main(["balance", "uniform_shaft", "--fmu", fmu, "--out", str(out)]) == 2
+    assert "does not match" in capsys.readouterr().err and not out.exists()
