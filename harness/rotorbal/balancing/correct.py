@@ -28,7 +28,7 @@ from scipy.optimize import minimize_scalar
 
 from rotorbal.exceptions import CorrectionError
 
-from .mode import TargetMode, target_mode
+from .mode import TargetMode, resolve_mode
 from .predict import Prediction, predict, runout_vectors
 
 DEFAULT_BAND = (0.8, 1.2)
@@ -229,7 +229,7 @@ def finish(system, identification, *, method, masses, control_nodes, mode, band,
 # ------------------------------------------------------------------------ the paper's
 def paper_correction(system, identification, *, plane_node: int, control_node: int,
                      allowable: float, slow_roll_amplitude: float | None = None,
-                     mode: float | None = None, band_hz=None,
+                     mode: float | TargetMode | None = None, band_hz=None,
                      use_runout: bool | None = None) -> Correction:
     """Single-plane modal correction of the paper (eq. 33-35).
 
@@ -246,8 +246,9 @@ def paper_correction(system, identification, *, plane_node: int, control_node: i
     slow_roll_amplitude : float, optional
         Slow-roll amplitude at the control node (m); default the identification's slow-roll
         reading there.
-    mode : float, optional
-        Frequency (Hz) of the bending mode to balance; default the first bending mode,
+    mode : float or TargetMode, optional
+        Frequency (Hz) of the bending mode to balance, or the mode itself (from
+        :func:`~rotorbal.balancing.mode.target_mode`); default the first bending mode,
         detected from the mode shapes.
     band_hz : (float, float), optional
         Speed band for the predicted peaks; default 0.8..1.2 x the critical.
@@ -282,7 +283,7 @@ def paper_correction(system, identification, *, plane_node: int, control_node: i
         raise CorrectionError([f"allowable: expected at least the slow-roll amplitude "
                                f"{slow_roll_amplitude * 1e6:.4g} um at node {control} (Acr >= 1), "
                                f"got {allowable * 1e6:.4g} um (Acr = {acr:.4g})"])
-    tm = target_mode(system, mode)
+    tm = resolve_mode(system, mode)
     lam = tm.shape_u
     if abs(lam[plane - 1]) < 1e-3:
         raise CorrectionError([f"plane_node: mode at {tm.frequency_hz:.4g} Hz has a node at "

@@ -59,6 +59,13 @@ def _pick(m, frequency_hz):
     return min(cand, key=lambda j: abs(m.frequency_hz[j] - frequency_hz))
 
 
+def resolve_mode(system, mode) -> TargetMode:
+    """``mode`` as a :class:`TargetMode`: given (returned as is), a frequency (Hz), or None."""
+    if isinstance(mode, TargetMode):
+        return mode
+    return target_mode(system, mode)
+
+
 def target_mode(system, frequency_hz: float | None = None, *, iterations: int = 20,
                 tol: float = 1e-9) -> TargetMode:
     """The first forward bending mode, or the forward bending mode nearest ``frequency_hz``.

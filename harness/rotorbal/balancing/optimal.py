@@ -21,7 +21,7 @@ from scipy.optimize import minimize
 from rotorbal.exceptions import CorrectionError
 
 from .correct import _band, check_node, finish, prediction_setup
-from .mode import target_mode
+from .mode import TargetMode, resolve_mode
 from .predict import predict
 
 OPT_GRID = 161
@@ -70,7 +70,8 @@ def _limit_constraint(ca0, cja, cb0, cjb, allow):
 
 
 def optimal_correction(system, identification, *, planes, control_nodes, band_hz=None,
-                       mode: float | None = None, limits=(), allowable: float | None = None,
+                       mode: float | TargetMode | None = None, limits=(),
+                       allowable: float | None = None,
                        slow_roll_amplitude: float | None = None, grid: int = OPT_GRID,
                        use_runout: bool | None = None):
     """Correction masses on 1..N planes minimising the peak at the control nodes.
@@ -85,8 +86,8 @@ def optimal_correction(system, identification, *, planes, control_nodes, band_hz
         Nodes whose largest amplitude (orbit semi-major axis) over the band is minimised.
     band_hz : (float, float), optional
         Speed band (Hz); default 0.8..1.2 x the target bending critical.
-    mode : float, optional
-        Frequency (Hz) of the bending mode whose critical sets the default band.
+    mode : float or TargetMode, optional
+        Frequency (Hz) of the bending mode whose critical sets the default band, or the mode.
     limits : sequence of (int, float, float)
         ``(node, speed_hz, allowable_m)`` constraints on the corrected amplitude.
     allowable, slow_roll_amplitude : float, optional
@@ -126,7 +127,7 @@ def optimal_correction(system, identification, *, planes, control_nodes, band_hz
             raise CorrectionError([f"limits[{i}]: expected speed_hz > 0 and allowable_m > 0, "
                                    f"got {item!r}"])
         lim.append((node, speed, allow))
-    tm = target_mode(system, mode)
+    tm = resolve_mode(system, mode)
     band = _band(tm, band_hz)
     exc, runout = prediction_setup(identification, use_runout=use_runout)
     speeds = np.linspace(band[0], band[1], int(grid))

@@ -34,6 +34,7 @@ from rotorbal.phasor_io import MeasuredPhasor, PhasorSet
 
 from .correct import band_peak, paper_correction, prediction_setup, with_masses
 from .identify import identify
+from .mode import target_mode
 from .optimal import optimal_correction
 from .predict import predict
 
@@ -145,6 +146,7 @@ def _identify_quiet(system, data, **kw):
 def reproduce_paper(system) -> Reproduction:
     """The reproduction of the paper's §4 (see module docstring)."""
     length = system.rotor.length
+    tm = target_mode(system)
     sr = table_set(paper.TABLE3_SLOW_ROLL, paper.TABLE3_SLOW_ROLL_HZ, source="Table 3 (20 Hz)")
     unb = table_set(paper.TABLE3_UNBALANCE, paper.TABLE3_MEASUREMENT_HZ,
                     source="Table 3 (unbalance)")
@@ -160,7 +162,8 @@ def reproduce_paper(system) -> Reproduction:
              Row(s, "||Y|| of the paper's own polynomial (eq. 32)", "m m^0.5", pny,
                  paper.TABLE5_BEFORE["y"], note="Table 5 is not eq. 32 of the printed Y")]
     corr = paper_correction(system, before, plane_node=paper.CORRECTION_PLANE,
-                            control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7)
+                            control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7,
+                            mode=tm)
     s = "correction (eq. 33-35)"
     rows += [Row(s, "first bending critical", "Hz", corr.mode_frequency_hz,
                  paper.FIRST_BENDING_HZ),
@@ -172,7 +175,7 @@ def reproduce_paper(system) -> Reproduction:
     own = replace(before, x_coeffs=paper.BEFORE_X, y_coeffs=paper.BEFORE_Y)
     corr_own = paper_correction(system, own, plane_node=paper.CORRECTION_PLANE,
                                 control_node=paper.CONTROL_NODE,
-                                allowable=paper.ALLOWABLE_NODE7)
+                                allowable=paper.ALLOWABLE_NODE7, mode=tm)
     rows += [Row(s, "mass x radius from the paper's polynomials", "g mm",
                  corr_own.mass_radius * 1e6, paper.CORRECTION_G_MM,
                  note="eq. 33-35 on the printed X, Y with our mode shape and masses"),
@@ -217,11 +220,12 @@ def reproduce_paper(system) -> Reproduction:
     joint = _identify_quiet(system, raw100, slow_roll=sr, degree=3, method="joint")
     s = "beyond the paper"
     opt = optimal_correction(system, before, planes=[paper.CORRECTION_PLANE],
-                             control_nodes=[paper.CONTROL_NODE])
+                             control_nodes=[paper.CONTROL_NODE], mode=tm)
     corr_j = paper_correction(system, joint, plane_node=paper.CORRECTION_PLANE,
-                              control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7)
+                              control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7,
+                              mode=tm)
     opt_j = optimal_correction(system, joint, planes=[paper.CORRECTION_PLANE],
-                               control_nodes=[paper.CONTROL_NODE])
+                               control_nodes=[paper.CONTROL_NODE], mode=tm)
     rows += [Row(s, "joint: resultant Norm", "m m^0.5", joint.norm,
                  paper.TABLE5_BEFORE["resultant"]),
              Row(s, "optimal (subtract id.): mass x radius", "g mm", opt.mass_radius * 1e6,
@@ -247,7 +251,7 @@ def reproduce_paper(system) -> Reproduction:
     cond = {"before (Table 3, subtract)": _cond(before), "after (Table 4, subtract)": _cond(after),
             "joint (Table 3, 20 + 100 Hz)": _cond(joint)}
     return Reproduction(tuple(rows), CONVENTIONS, paper.INCONSISTENCIES,
-                        tuple(alternatives(system)), cond)
+                        tuple(alternatives(system, tm)), cond)
 
 
 def _cond(ident) -> dict:
@@ -257,9 +261,12 @@ def _cond(ident) -> dict:
             "relative_residual": ident.relative_residual}
 
 
-def alternatives(system) -> list[dict]:
-    """The other readings of Table 3 and what they change (Norm, correction at node 1)."""
-    sr = table_set(paper.TABLE3_SLOW_ROLL, paper.TABLE3_SLOW_ROLL_HZ)
+def alternatives(system, mode=None) -> list[dict]:
+    """The other readings of Table 3 and what they change (Norm, correction at node 1).
+
+    ``mode`` is the target mode (:func:`target_mode`), computed if not given.
+    """
+    mode = target_mode(system) if mode is None else mode
     out = []
     for label, kw, opts in (
             ("chosen: lag, x probes, circular orbit", {}, {}),
@@ -270,10 +277,10 @@ def alternatives(system) -> list[dict]:
         sr_k = table_set(paper.TABLE3_SLOW_ROLL, paper.TABLE3_SLOW_ROLL_HZ, **kw)
         ident = replace(_identify_quiet(system, unb, degree=3, **opts), slow_roll=sr_k)
         c = paper_correction(system, ident, plane_node=paper.CORRECTION_PLANE,
-                             control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7)
+                             control_node=paper.CONTROL_NODE, allowable=paper.ALLOWABLE_NODE7,
+                             mode=mode)
         out.append({"reading": label, "norm_x_m": ident.norm_x, "norm_y_m": ident.norm_y,
                     "norm_m": ident.norm, "mass_radius_g_mm": c.mass_radius * 1e6,
                     "angle_deg": c.angle_deg, "peak_before_um": c.peak_before * 1e6,
                     "peak_after_um": c.peak_after * 1e6})
-    del sr
     return out

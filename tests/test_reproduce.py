@@ -1,0 +1,108 @@
+"""``rotorbal reproduce``: the paper's §4 through our solver, checked for consistency (not
+against our own numbers: the table exists to show the differences)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from rotorfe.eccentricity import evaluate
+
+from rotorbal import paper
+from rotorbal.balancing.reproduce import reproduce_paper, table_set
+
+
+@pytest.fixture(scope="module")
+def rep(deepthi):
+    return reproduce_paper(deepthi)
+
+
+def _row(rep, section_part, quantity):
+    rows = [r for r in rep.rows if section_part in r.section and r.quantity == quantity]
+    assert len(rows) == 1, (section_part, quantity)
+    return rows[0]
+
+
+def test_paper_tables_are_as_printed():
+    assert paper.TABLE3_SLOW_ROLL[2] == (7, pytest.approx(109e-6), 278)
+    assert paper.TABLE3_UNBALANCE[4] == (12, pytest.approx(111e-6), 120)
+    assert paper.TABLE4_100HZ[3] == (9, pytest.approx(121e-6), 13)
+    assert paper.BEFORE_Y[::-1] == (0.02085, -0.04028, 0.01909, -0.00136)
+    assert paper.AFTER_X[0] == 0.000426
+    assert [n for n, _, _ in paper.TABLE3_SLOW_ROLL] == [1, 4, 7, 9, 12]
+
+
+def test_table_set_reads_the_phase_as_lag_or_lead():
+    lag = table_set(paper.TABLE3_UNBALANCE, 100.0)
+    lead = table_set(paper.TABLE3_UNBALANCE, 100.0, lead=True)
+    v = lag.value(1, "x", 100.0)
+    assert v == pytest.approx(50e-6 * complex(math.cos(math.radians(322)),
+                                              -math.sin(math.radians(322))))
+    assert lead.value(1, "x", 100.0) == pytest.approx(v.conjugate())
+
+
+def test_every_printed_figure_has_a_row(rep):
+    for section, quantity in [("before (Table 3)", "X coefficient of z^3"),
+                              ("before (Table 3)", "Y coefficient of z^0"),
+                              ("Norm before", "resultant"), ("correction", "Acr (eq. 34)"),
+                              ("correction", "mass x radius at node 1"),
+                              ("correction", "angle"), ("node-7 peak", "before"),
+                              ("node-7 peak", "after our correction"),
+                              ("after (Table 4)", "X coefficient of z^0"),
+                              ("Norm after", "resultant")]:
+        assert _row(rep, section, quantity).paper is not None
+    d = rep.to_dict()
+    assert d["conventions"] and d["inconsistencies"] and len(d["alternatives"]) == 4
+
+
+def test_acr_is_200_over_109(rep):
+    acr = _row(rep, "correction", "Acr (eq. 34)")
+    assert acr.ours == pytest.approx(200 / 109, rel=1e-12)
+    assert abs(acr.difference) < 0.1                    # paper prints 1.834
+
+
+def test_norms_of_the_papers_polynomials_are_eq_32(rep):
+    for plane, coeffs in (("X", paper.BEFORE_X), ("Y", paper.BEFORE_Y)):
+        row = _row(rep, "Norm before", f"||{plane}|| of the paper's own polynomial (eq. 32)")
+        ref = math.sqrt(quad(lambda z: evaluate(coeffs, z) ** 2, 0, paper.LENGTH_TABLE1)[0])
+        assert row.ours == pytest.approx(ref, rel=1e-9)
+        # and Table 5 is not eq. 32 of the printed polynomial (the inconsistency we report)
+        assert abs(row.difference) > 50
+
+
+def test_differences_are_ours_against_the_paper(rep):
+    r = _row(rep, "correction", "mass x radius at node 1")
+    assert r.difference == pytest.approx(100 * (r.ours / paper.CORRECTION_G_MM - 1))
+    a = _row(rep, "correction", "angle")
+    assert -180 <= a.difference < 180
+    assert (a.ours - paper.CORRECTION_DEG - a.difference) % 360 == pytest.approx(0, abs=1e-9)
+
+
+def test_alternative_readings_behave_as_the_symmetry_says(rep):
+    alts = {a["reading"].split(":")[0].split(" (")[0]: a for a in rep.alternatives}
+    chosen = alts["chosen"]
+    ydir = alts["probes along y"]
+    rows = alts["x rows only"]
+    # isotropic supports: reading the probes as y turns everything by +90 deg
+    assert ydir["norm_m"] == pytest.approx(chosen["norm_m"], rel=1e-9)
+    assert (ydir["angle_deg"] - chosen["angle_deg"]) % 360 == pytest.approx(90.0, abs=1e-6)
+    # ... and the circular-orbit rows add nothing to the x rows
+    assert rows["mass_radius_g_mm"] == pytest.approx(chosen["mass_radius_g_mm"], rel=1e-8)
+    # a lead reading is a different answer
+    assert abs(alts["phase as lead"]["angle_deg"] - chosen["angle_deg"]) > 10
+
+
+def test_correction_reduces_the_predicted_peak(rep):
+    before = _row(rep, "node-7 peak", "before").ours
+    after = _row(rep, "node-7 peak", "after our correction").ours
+    optimal = _row(rep, "beyond", "optimal (subtract id.): node-7 peak after").ours
+    assert after < before and optimal <= after
+
+
+def test_condition_numbers_are_reported(rep):
+    c = rep.condition_numbers["before (Table 3, subtract)"]
+    assert c["rank"] == 8 and c["n_measured_rows"] == 10 and np.isfinite(c["condition_number"])
+    assert rep.condition_numbers["joint (Table 3, 20 + 100 Hz)"]["rank"] == 12
