@@ -24,6 +24,10 @@ COMMANDS = (
     "phasors",
     "runup",
     "balance",
+    "identify",
+    "correct",
+    "reproduce",
+    "noise_study",
 )
 
 
