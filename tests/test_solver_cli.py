@@ -63,9 +63,13 @@ def test_identify_text_output_and_stacked_speeds(capsys, phasor_file):
 
 def test_identify_then_correct(capsys, tmp_path, phasor_file):
     ident = tmp_path / "id.json"
+    curves = tmp_path / "curves.csv"
     rc = main(["identify", "--phasors", str(phasor_file), "--slow-roll-speed", "20",
-               "--method", "joint", "--out", str(ident)])
+               "--method", "joint", "--out", str(ident), "--curves", str(curves)])
     assert rc == 0 and ident.is_file()
+    lines = curves.read_text().splitlines()
+    assert lines[0] == "z_m,x_um,y_um,magnitude_um,angle_deg" and len(lines) == 102
+    assert float(lines[1].split(",")[1]) == pytest.approx(-420.0, rel=1e-6)   # X(0) = A0
     capsys.readouterr()
     d = _json(capsys, ["correct", "--identified", str(ident), "--plane", "1",
                        "--control-node", "7", "--allowable-um", "600", "--json"])
@@ -78,10 +82,14 @@ def test_identify_then_correct(capsys, tmp_path, phasor_file):
                           "--json"])
     assert set(both) == {"paper", "optimal"}
     assert both["optimal"]["peak_after_um"] <= both["paper"]["peak_after_um"] * (1 + 1e-6)
+    pred = tmp_path / "pred.csv"
     rc = main(["correct", "--identified", str(ident), "--plane", "1", "--control-node", "7",
-               "--allowable-um", "600", "--method", "both"])
+               "--allowable-um", "600", "--method", "both", "--csv", str(pred)])
     out = capsys.readouterr().out
     assert rc == 0 and "paper" in out and "optimal" in out and "peak after (um)" in out
+    rows = pred.read_text().splitlines()
+    assert rows[0].startswith("case,speed_hz,node,")
+    assert {r.split(",")[0] for r in rows[1:]} == {"before", "after_paper", "after_optimal"}
 
 
 def test_reproduce_prints_the_side_by_side_table(capsys):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from rotorbal.balancing import Identification, optimal_correction, paper_correction
 from rotorbal.exceptions import CorrectionError, IdentificationError
+from rotorbal.phasor_io import _atomic_write
 
 from ._common import add_model_argument, load_system
 
@@ -39,6 +40,9 @@ def register(sub) -> None:
     p.add_argument("--band", metavar="LO:HI",
                    help="speed band for the peaks (Hz), default 0.8..1.2 x the critical")
     p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--csv", metavar="FILE",
+                   help="write the predicted response before and after at every node as CSV "
+                        "(case,speed_hz,node,x_amplitude_um,...,forward_um,backward_um)")
     p.set_defaults(func=run)
 
 
@@ -100,6 +104,8 @@ def run(args) -> int:
                                             control_nodes=args.control_node, band_hz=band,
                                             mode=args.mode_hz, allowable=allowable,
                                             slow_roll_amplitude=sr)
+    if args.csv:
+        _atomic_write(args.csv, predictions_csv(out))
     if args.json:
         if len(out) == 1:
             print(next(iter(out.values())).to_json())
@@ -107,7 +113,22 @@ def run(args) -> int:
             print(json.dumps({k: v.to_dict() for k, v in out.items()}, indent=2))
         return 0
     print(format_corrections(system, out))
+    if args.csv:
+        print(f"wrote {args.csv}")
     return 0
+
+
+def predictions_csv(corrections: dict) -> str:
+    """Before (once) and after (per method) predictions in one CSV with a ``case`` column."""
+    first = next(iter(corrections.values()))
+    parts = [("before", first.before)] + [(f"after_{k}", c.after) for k, c in corrections.items()]
+    lines = []
+    for case, pred in parts:
+        rows = pred.to_csv().splitlines()
+        if not lines:
+            lines.append("case," + rows[0])
+        lines += [f"{case},{r}" for r in rows[1:]]
+    return "\n".join(lines) + "\n"
 
 
 def format_corrections(system, corrections: dict) -> str:

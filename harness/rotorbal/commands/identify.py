@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import warnings
 
-from rotorbal.balancing import identify
+from rotorbal.balancing import identify, quantify
 from rotorbal.balancing.identify import DEFAULT_CONDITION_THRESHOLD, METHODS, WEIGHTINGS
 from rotorbal.balancing.measurements import SINGLE_PROBE_OPTIONS
 from rotorbal.exceptions import IllConditionedWarning
-from rotorbal.phasor_io import read_phasor_csv
+from rotorbal.phasor_io import _atomic_write, read_phasor_csv
 
 from ._common import add_model_argument, load_system
 
@@ -49,6 +50,9 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true",
                    help="print JSON (the file 'rotorbal correct --identified' reads)")
     p.add_argument("--out", metavar="FILE", help="also write the JSON to FILE")
+    p.add_argument("--curves", metavar="FILE",
+                   help="write X(z), Y(z) sampled along the shaft as CSV "
+                        "(z_m,x_um,y_um,magnitude_um,angle_deg)")
     p.set_defaults(func=run)
 
 
@@ -68,12 +72,16 @@ def run(args) -> int:
         print(f"rotorbal identify: warning: {w.message}", file=sys.stderr)
     if args.out:
         ident.to_json(args.out)
+    if args.curves:
+        q = quantify(ident.x_coeffs, ident.y_coeffs, length=ident.length)
+        _atomic_write(args.curves, q.to_csv())
     if args.json:
         print(ident.to_json())
         return 0
     print(format_identification(ident))
-    if args.out:
-        print(f"wrote {args.out}")
+    for path in (args.out, args.curves):
+        if path:
+            print(f"wrote {path}")
     return 0
 
 
@@ -96,7 +104,6 @@ def format_identification(ident) -> str:
             lines.append(f"{i:>5} {'':>14} {'':>14} {ident.bow_x_coeffs[i]:15.6g} "
                          f"{ident.bow_y_coeffs[i]:15.6g}")
     for d in ident.disc_unbalances:
-        import math
         lines.append(f"disc unbalance at node {d.node}: {d.mass_radius * 1e6:.4g} g mm at "
                      f"{math.degrees(d.angle) % 360:.1f} deg")
     lines.append(f"Norm (eq. 32): ||X|| = {ident.norm_x:.4g} m m^0.5, ||Y|| = "
