@@ -113,3 +113,15 @@ def test_balance_bad_input(fmu, tmp_path, capsys):
     assert "ecc_x_0" in capsys.readouterr().err and not out.exists()
     assert main(["balance", "uniform_shaft", "--fmu", fmu, "--out", str(out)]) == 2
     assert "does not match" in capsys.readouterr().err and not out.exists()
+
+
+def test_sweep_rate_effect_near_the_critical(demo):
+    """Through the critical a faster run-up peaks lower and later than the steady state; the
+    slow one (10 Hz/s) is within 3 % and 2 Hz of the harmonic peak."""
+    slow, fast = demo.sweeps
+    assert slow.rate_hz_per_s < fast.rate_hz_per_s
+    p, hz = demo.steady.peak(demo.control_node)
+    assert abs(slow.peak / p - 1) < 0.03 and abs(slow.peak_speed_hz - hz) < 2.0
+    assert fast.peak < slow.peak < p * 1.01
+    assert fast.peak_speed_hz > slow.peak_speed_hz > hz - 0.5
+    assert demo.after_other is not None and demo.after_other.label.startswith("after (paper")

@@ -261,6 +261,33 @@ def plot_orbits(runs, node, speeds_hz, *, labels=None, path=None, title: str | N
     return axes[0, 0]
 
 
+def plot_sweep_effect(result, *, path=None):
+    """Orbit amplitude at the control node near the critical: the steady-state harmonic
+    prediction of the identified rotor against uncorrected run-ups at several rates."""
+    fig, ax = _fig(figsize=(9, 5))
+    node = result.control_node
+    pred = result.steady
+    lo = min(c.speed_hz.min() for c in result.sweeps)
+    if pred is not None:
+        j = pred.column(node)
+        sel = pred.speeds_hz >= lo
+        ax.plot(pred.speeds_hz[sel], pred.amplitude[sel, j] / 1e-6, "k-", lw=2.0, alpha=0.6,
+                label="steady state (harmonic, identified rotor)")
+    for i, c in enumerate(result.sweeps):
+        ax.plot(c.speed_hz, c.amplitude / 1e-6, "-", color=f"C{i}", lw=1.0,
+                label=f"FMU run-up {c.rate_hz_per_s:g} Hz/s (peak {c.peak / 1e-6:.0f} um at "
+                      f"{c.peak_speed_hz:.1f} Hz)")
+    ax.set_xlim(lo, max(c.speed_hz.max() for c in result.sweeps))
+    ax.set_xlabel("rotor speed (Hz)")
+    ax.set_ylabel(f"1X orbit semi-major axis at node {node} (um)")
+    ax.set_title("sweep-rate effect near the first bending critical (uncorrected)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    if path is not None:
+        save_figure(fig, path)
+    return ax
+
+
 def balance_plots(result, out_dir) -> dict:
     """Every PNG of a balancing report (:mod:`rotorbal.report`); returns ``{title: path}``."""
     import os
@@ -307,6 +334,8 @@ def balance_plots(result, out_dir) -> dict:
     plot_orbits([b.run, a.run], result.control_node, speeds, labels=labels,
                 path=p("orbits.png"), title=f"orbits at node {result.control_node}")
     written["Orbits"] = p("orbits.png")
+    plot_sweep_effect(result, path=p("sweep_effect.png"))
+    written["Sweep-rate effect"] = p("sweep_effect.png")
     fig, ax = _fig(figsize=(9, 5.5))
     plot_campbell(result.campbell, ax=ax, title=f"{result.model}: Campbell diagram with 1X")
     save_figure(fig, p("campbell.png"))

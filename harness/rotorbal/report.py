@@ -84,6 +84,7 @@ def result_dict(result) -> dict:
         "limits": [{"node": lim.node, "allowable_um": lim.allowable / UM,
                     "condition": lim.condition} for lim in result.limits],
         "pass": all(c["pass"] for c in result.checks()),
+        "sweep_effect": sweep_effect(result),
         "wall_s": result.wall_s,
         "warnings": list(result.warnings),
     }
@@ -214,18 +215,20 @@ def markdown(result, doc: dict, plots: dict) -> str:
               f"- after the correction (subtract): X(z) = "
               f"{_poly(result.after.identification.x_coeffs)} m, Y(z) = "
               f"{_poly(result.after.identification.y_coeffs)} m", ""]
-    sweep = sweep_effect(result)
+    sweep = doc.get("sweep_effect")
     if sweep:
-        lines += ["## Sweep-rate effect", "",
-                  f"The run-up passes the critical at {s.sweep_rate_hz_per_s:g} Hz/s.  The "
-                  f"steady-state (harmonic) prediction of the identified rotor peaks at "
-                  f"{sweep['harmonic_peak_um']:.1f} um at {sweep['harmonic_peak_hz']:.1f} Hz; "
-                  f"the run-up shows {sweep['runup_peak_um']:.1f} um at "
-                  f"{sweep['runup_peak_hz']:.1f} Hz ("
-                  f"{100 * (sweep['runup_peak_um'] / sweep['harmonic_peak_um'] - 1):+.1f} % in "
-                  f"amplitude, {sweep['runup_peak_hz'] - sweep['harmonic_peak_hz']:+.1f} Hz in "
-                  "speed).  A run-up at a finite rate peaks lower and later than the steady "
-                  "state, more so the faster the sweep; away from resonance the two agree.", ""]
+        lines += ["## Sweep-rate effect near the critical", "",
+                  f"Steady state (harmonic solution of the {sweep['harmonic_model']}): node "
+                  f"{result.control_node} peaks at {sweep['harmonic_peak_um']:.1f} um at "
+                  f"{sweep['harmonic_peak_hz']:.2f} Hz.  Uncorrected FMU run-ups:", "",
+                  "| sweep rate (Hz/s) | peak (um) | at (Hz) | peak vs steady state (%) | "
+                  "shift (Hz) |", "|---|---|---|---|---|"]
+        lines += [f"| {r['rate_hz_per_s']:g} | {r['peak_um']:.1f} | {r['peak_speed_hz']:.2f} | "
+                  f"{r['peak_change_pct']:+.1f} | {r['speed_shift_hz']:+.2f} |"
+                  for r in sweep["runups"]]
+        lines += ["", "A faster run-up peaks lower and later than the steady state (the mode "
+                  "has less time to build up); away from resonance run-up and harmonic phasors "
+                  "agree (tested to 2 % and 2 deg).", ""]
     lines += ["## Dwell phasors (um 0-peak / deg lag)", "",
               "| node | dir | speed (Hz) | before | after |", "|---|---|---|---|---|"]
     after_rows = {(r["node"], r["direction"], round(r["speed_hz"])): r for r in a["dwell_phasors"]}
@@ -247,14 +250,16 @@ def markdown(result, doc: dict, plots: dict) -> str:
 
 
 def sweep_effect(result) -> dict | None:
-    """Harmonic peak of the identified rotor against the run-up peak at the control node."""
-    try:
-        pred = result.optimal.before
-        p, hz = pred.peak(result.control_node)
-    except Exception:  # noqa: BLE001 - optional section
-        return None
+    """Steady-state (harmonic) peak of the identified rotor against the run-ups' peaks at the
+    control node, per sweep rate."""
+    pred = result.steady
+    p, hz = pred.peak(result.control_node)
     return {"harmonic_peak_um": p / UM, "harmonic_peak_hz": hz,
-            "runup_peak_um": result.before.peak / UM, "runup_peak_hz": result.before.peak_speed_hz}
+            "harmonic_model": "identified rotor (joint: eccentricity and bow)",
+            "runups": [{"rate_hz_per_s": c.rate_hz_per_s, "peak_um": c.peak / UM,
+                        "peak_speed_hz": c.peak_speed_hz,
+                        "peak_change_pct": 100 * (c.peak / p - 1),
+                        "speed_shift_hz": c.peak_speed_hz - hz} for c in result.sweeps]}
 
 
 def write_report(result, out_dir) -> dict:
@@ -270,7 +275,6 @@ def write_report(result, out_dir) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     written = plots.balance_plots(result, out)
     doc = result_dict(result)
-    doc["sweep_effect"] = sweep_effect(result)
     doc["plots"] = {k: os.path.basename(v) for k, v in written.items()}
     md = markdown(result, doc, doc["plots"])
     _atomic_write(out / "report.json", json.dumps(doc, indent=1) + "\n")

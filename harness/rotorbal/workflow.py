@@ -73,6 +73,9 @@ class BalanceSettings:
         Which correction is applied for the verification run.
     verify_both : bool
         Also run the FMU with the other correction.
+    sweep_check_rates : tuple of float
+        Extra uncorrected run-ups through the critical band at these rates (Hz/s), to show
+        the sweep-rate effect against the steady state.
     degree : int
         Eccentricity polynomial degree m (paper: 3).
     """
@@ -88,6 +91,7 @@ class BalanceSettings:
     output_interval_s: float = 2.5e-4
     apply: str = "optimal"
     verify_both: bool = True
+    sweep_check_rates: tuple = (40.0,)
     degree: int = 3
 
 
@@ -148,6 +152,11 @@ class BalanceResult:
     after_other : RunMeasures or None
         Verification with the other correction (``verify_both``).
     campbell : rotorfe.Campbell
+    sweeps : tuple of SweepCheck
+        The uncorrected run-up (main profile) and the extra ones of ``sweep_check_rates``.
+    steady : Prediction
+        Steady-state (harmonic) response at the control node of the identified rotor (joint)
+        over the run-up band, for the sweep-rate comparison.
     wall_s : dict
         Wall time of each stage (s).
     fmu : dict
@@ -173,6 +182,8 @@ class BalanceResult:
     after: RunMeasures
     after_other: RunMeasures | None
     campbell: object
+    sweeps: tuple
+    steady: object
     wall_s: dict
     fmu: dict
     warnings: tuple = ()
@@ -209,6 +220,36 @@ class BalanceResult:
 def _major(u, v):
     """Orbit semi-major axis from complex x, y phasors (m)."""
     return 0.5 * (np.abs(u + 1j * v) + np.abs(u - 1j * v))
+
+
+@dataclass(frozen=True)
+class SweepCheck:
+    """1X orbit amplitude at the control node along one uncorrected run-up.
+
+    Attributes
+    ----------
+    rate_hz_per_s : float
+    speed_hz, amplitude : numpy.ndarray
+        Per-revolution speed (Hz) and orbit semi-major axis (m) on the ramp.
+    peak, peak_speed_hz : float
+    """
+
+    rate_hz_per_s: float
+    speed_hz: np.ndarray
+    amplitude: np.ndarray
+    peak: float
+    peak_speed_hz: float
+
+
+def sweep_check(table, rate, control, t0) -> SweepCheck:
+    """:class:`SweepCheck` from per-revolution phasors, the windows after ``t0`` (s)."""
+    sel = table.time_s >= t0
+    loc = table.locations
+    maj = _major(table.phasors[loc.index((control, "x"))][sel],
+                 table.phasors[loc.index((control, "y"))][sel])
+    sp = table.speed_hz[sel]
+    k = int(np.argmax(maj))
+    return SweepCheck(float(rate), sp, maj, float(maj[k]), float(sp[k]))
 
 
 def workflow_profile(settings: BalanceSettings, critical_hz: float) -> SpeedProfile:
@@ -330,6 +371,7 @@ def run_balance(fmu, *, model: str | None = None, start_values=None,
     from rotorbal.balancing.correct import paper_correction
     from rotorbal.balancing.mode import target_mode
     from rotorbal.balancing.optimal import optimal_correction
+    from rotorbal.balancing.predict import predict
 
     wall = {}
     t_all = _time.perf_counter()
@@ -414,6 +456,22 @@ def run_balance(fmu, *, model: str | None = None, start_values=None,
         after_other, w = _measure(f"after ({other.method})", run2, system, s, control,
                                   sweep_start)
         log += w
+    sweeps = [sweep_check(before.sweep_table, s.sweep_rate_hz_per_s, control, sweep_start)]
+    t = _time.perf_counter()
+    sweep_from = max(s.measurement_hz, s.sweep_from_fraction * tm.frequency_hz)
+    for rate in s.sweep_check_rates:
+        prof = build_profile(sweep_from, [("hold", s.settle_s),
+                                          ("ramp", s.operating_hz, rate)],
+                             description=f"run-up {sweep_from:.0f} -> {s.operating_hz:g} Hz at "
+                                         f"{rate:g} Hz/s")
+        run = run_runup(fmu, profile=prof, output_interval=s.output_interval_s,
+                        start_values=values_checked, model=_model_param(info, model),
+                        progress=progress)
+        sweeps.append(sweep_check(run.phasors(period_tol=0.5), rate, control, s.settle_s))
+    wall["fmu_sweep_checks_s"] = _time.perf_counter() - t
+    steady = predict(system, id_joint.excitation,
+                     np.linspace(sweep_from, s.operating_hz, 801), nodes=[control],
+                     label="steady state")
     t = _time.perf_counter()
     cb = campbell(system, 2 * math.pi * np.linspace(0.0, 1.1 * s.operating_hz, 23), n_modes=6)
     wall["campbell_s"] = _time.perf_counter() - t
@@ -423,7 +481,7 @@ def run_balance(fmu, *, model: str | None = None, start_values=None,
         control_node=control, plane_node=plane, limits=tuple(bal.limits), id_subtract=id_sub,
         id_joint=id_joint, paper=paper, optimal=optimal, applied=s.apply,
         correction_values=corr_values, before=before, after=after, after_other=after_other,
-        campbell=cb, wall_s=wall, fmu=run0.metadata["fmu"],
+        campbell=cb, sweeps=tuple(sweeps), steady=steady, wall_s=wall, fmu=run0.metadata["fmu"],
         warnings=tuple(dict.fromkeys(log)))
 
 
