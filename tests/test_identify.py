@@ -79,7 +79,9 @@ def test_noise_study_two_percent_two_degrees(deepthi, ecc_only):
     # the error grows with the noise
     assert r1.norm_error_mean < r2.norm_error_mean < r5.norm_error_mean
     assert r1.coeff_error_mean < r2.coeff_error_mean < r5.coeff_error_mean
-    assert "norm_error_mean_pct" in study.to_csv().splitlines()[0]
+    csv_lines = study.to_csv().splitlines()
+    assert all(len(line.split(",")) == len(csv_lines[0].split(",")) for line in csv_lines)
+    assert "norm_error_mean_pct" in csv_lines[0] and "bow_norm_error_mean_pct" in csv_lines[0]
 
 
 def test_noise_is_seeded(deepthi, ecc_only):

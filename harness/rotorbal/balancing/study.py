@@ -122,7 +122,7 @@ class NoiseStudy:
     def to_csv(self) -> str:
         lines = ["method,amplitude_noise_pct,phase_noise_deg,seeds,norm_error_mean_pct,"
                  "norm_error_max_pct,coeff_error_mean_pct,coeff_error_max_pct,"
-                 "condition_number_scaled"]
+                 "bow_norm_error_mean_pct,bow_norm_error_max_pct,condition_number_scaled"]
         for r in self.rows:
             lines.append(f"{r.method},{100 * r.amplitude:g},{r.phase_deg:g},{r.seeds},"
                          f"{100 * r.norm_error_mean:.4g},{100 * r.norm_error_max:.4g},"
