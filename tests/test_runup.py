@@ -123,6 +123,7 @@ def test_slow_ramp_phasors_match_the_harmonic_solution(fmu, tmp_path):
     meta = json.loads(str(z["metadata"]))
     assert meta["fmu"]["guid"] == read_fmu_info(fmu).guid
     assert meta["start_values"]["ecc_x_0"] == 3e-5 and meta["model"] == "deepthikumar2013"
+    assert meta["parameters"]["ecc_x_0"] == 3e-5 and meta["parameters"]["max_step"] > 0
     np.testing.assert_allclose(z["node7_x_m"], r.probe(7, "x"))
 
 

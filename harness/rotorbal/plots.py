@@ -76,7 +76,7 @@ def _fig(nrows=1, ncols=1, figsize=(8, 5), **kw):
 def plot_time_series(run, ax=None, *, channels=None, title: str | None = None):
     """Probe displacement against time (um), with the speed (Hz) on a second axis."""
     ax = _axes(ax, figsize=(9, 4.5))
-    chans = list(channels or run.probes)
+    chans = list(channels or [c for c, loc in run.locations.items() if loc[1] == "x"])
     for c in chans:
         ax.plot(run.time_s, run.probes[c] / 1e-6, lw=0.5, label=c)
     ax.set_xlabel("time (s)")
@@ -106,7 +106,8 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
         Save the figure there (and close it).
     """
     tables = list(tables) if isinstance(tables, (list, tuple)) else [tables]
-    labels = list(labels or [f"run {i + 1}" for i in range(len(tables))])
+    labels = list(labels or ([""] if len(tables) == 1 else
+                             [f"run {i + 1}" for i in range(len(tables))]))
     first = tables[0]
     if probes is None:
         xs = [p for p, loc in zip(first.probes, first.locations) if loc and loc[1] == "x"]
@@ -121,7 +122,7 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
                 continue
             i = tab.index(p)
             a1.plot(tab.speed_hz[order], tab.amplitude[i][order] / 1e-6, styles[ti % 4],
-                    color=colors[pi % 10], lw=1.0, label=f"{p} {lab}")
+                    color=colors[pi % 10], lw=1.0, label=f"{p} {lab}".strip())
             a2.plot(*_break_wraps(tab.speed_hz[order], tab.phase_deg[i][order]),
                     styles[ti % 4], color=colors[pi % 10], lw=0.8)
     a1.set_ylabel("1X amplitude (um 0-peak)")
@@ -151,7 +152,8 @@ def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, pa
     """Polar (Nyquist) plot of the 1X phasors: radius um 0-peak, angle = phase lag (deg),
     drawn clockwise from the top like a vibration analyser's polar plot."""
     tables = list(tables) if isinstance(tables, (list, tuple)) else [tables]
-    labels = list(labels or [f"run {i + 1}" for i in range(len(tables))])
+    labels = list(labels or ([""] if len(tables) == 1 else
+                             [f"run {i + 1}" for i in range(len(tables))]))
     first = tables[0]
     if probes is None:
         xs = [p for p, loc in zip(first.probes, first.locations) if loc and loc[1] == "x"]
@@ -171,7 +173,7 @@ def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, pa
                 continue
             i = tab.index(p)
             ax.plot(np.deg2rad(tab.phase_deg[i][order]), tab.amplitude[i][order] / 1e-6,
-                    styles[ti % 4], color=f"C{pi % 10}", lw=0.9, label=f"{p} {lab}")
+                    styles[ti % 4], color=f"C{pi % 10}", lw=0.9, label=f"{p} {lab}".strip())
     head = (title + "\n") if title else ""
     ax.set_title(head + "1X polar: radius um 0-peak, angle = phase lag (deg)", fontsize=9)
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.12), ncol=len(tables))

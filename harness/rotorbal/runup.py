@@ -756,6 +756,8 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
     metadata = {
         "model": model_name,
         "start_values": {k: v for k, v in values.items()},
+        "parameters": {n: values.get(n, _typed(v[1], v[2])) for n, v in info.variables.items()
+                       if v[0] == "parameter"},
         "fmu": {"path": os.path.abspath(info.path), "guid": info.guid, "version": info.version,
                 "generation_tool": info.generation_tool},
         "profile": profile.to_dict(),
@@ -770,6 +772,22 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
                        keyphasor_time_s=cols["keyphasor_time"].copy(), probes=probes,
                        locations={ch: v[1] for ch, v in names.items()}, profile=profile,
                        metadata=metadata, extra={n: cols[n].copy() for n in extra_names})
+
+
+def _typed(vtype, start):
+    """A model-description start value (a string) as a value of its type."""
+    if start is None:
+        return None
+    try:
+        if vtype == "Real":
+            return float(start)
+        if vtype in ("Integer", "Enumeration"):
+            return int(start)
+        if vtype == "Boolean":
+            return str(start).strip().lower() in ("true", "1")
+    except ValueError:
+        pass
+    return str(start)
 
 
 def _apply(slave, info, vr, values):
