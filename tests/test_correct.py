@@ -160,6 +160,7 @@ def test_optimal_respects_a_limit(deepthi, ident, tm):
                 nodes=(1,))
     assert p.amplitude[0, 0] <= limit * (1 + 1e-4)
     assert held.peak_after >= free.peak_after * (1 - 1e-6)
+    assert any("is active" in n for n in held.notes)
 
 
 def test_correction_json_has_the_documented_keys(deepthi, ident, tm):

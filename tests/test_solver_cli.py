@@ -180,6 +180,9 @@ def test_correct_refuses_bad_input(tmp_path, capsys, phasor_file):
                "--allowable-um", "600"])
     assert rc == 2 and "plane_node: expected a node of the rotor (1..12), got 14" in \
         capsys.readouterr().err
+    rc = main(["correct", "--identified", str(ident), "--plane", "1", "--control-node", "7",
+               "--allowable-um", "600", "--method", "optimal", "--limit", "1:20"])
+    assert rc == 2 and "--limit: expected NODE:SPEED_HZ:UM" in capsys.readouterr().err
     broken = tmp_path / "broken.json"
     broken.write_text("{not json")
     rc = main(["correct", "--identified", str(broken), "--plane", "1", "--control-node", "7"])

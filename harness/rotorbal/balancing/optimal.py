@@ -13,6 +13,7 @@ constraints.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from rotorfe.forcing import Excitation, PointUnbalance
@@ -174,18 +175,26 @@ def optimal_correction(system, identification, *, planes, control_nodes, band_hz
     y = res.x[:n]
     notes = [f"minimax of the orbit semi-major axis at nodes {list(control)} over "
              f"{band[0]:.4g}..{band[1]:.4g} Hz ({int(grid)} speeds), SLSQP: {res.message}"]
-    if lim:
-        worst = [float(_amp(*p[:4], y)[0].max() - p[4]) for p in cons_parts]
-        if max(worst) > 1e-6:
-            notes.append("a limit could not be met: exceeded by "
-                         f"{max(worst) * peak0 * 1e6:.4g} um")
+    for (node, speed, allow), part in zip(lim, cons_parts):
+        amp = float(_amp(*part[:4], y)[0].max()) * peak0
+        if amp > allow * (1 + 1e-4):
+            notes.append(f"limit at node {node}, {speed:g} Hz not met: {amp * 1e6:.4g} um "
+                         f"> {allow * 1e6:.4g} um")
+        elif amp > allow * (1 - 1e-3):
+            notes.append(f"limit at node {node}, {speed:g} Hz is active ({allow * 1e6:.4g} um): "
+                         "it constrains the correction")
     if not res.success:
         notes.append("the optimiser did not report convergence; the best point found is used")
     x = y * xs
     masses = [PointUnbalance(p, math.hypot(x[2 * i], x[2 * i + 1]),
                              math.atan2(x[2 * i + 1], x[2 * i])) for i, p in enumerate(planes)]
     acr = (allowable / slow_roll_amplitude) if (allowable and slow_roll_amplitude) else None
-    return finish(system, identification, method="optimal", masses=masses,
-                  control_nodes=control, mode=tm, band=band, amplification_factor=acr,
-                  allowable=allowable, slow_roll_amplitude=slow_roll_amplitude,
-                  use_runout=use_runout, notes=notes)
+    out = finish(system, identification, method="optimal", masses=masses,
+                 control_nodes=control, mode=tm, band=band, amplification_factor=acr,
+                 allowable=allowable, slow_roll_amplitude=slow_roll_amplitude,
+                 use_runout=use_runout, notes=notes)
+    if out.peak_after > out.peak_before:
+        out = replace(out, notes=out.notes + (
+            "the corrected peak is higher than before: the limits cost more than the "
+            "correction gains",))
+    return out

@@ -39,6 +39,9 @@ def register(sub) -> None:
                    help="balance the bending mode nearest F Hz (default: first bending)")
     p.add_argument("--band", metavar="LO:HI",
                    help="speed band for the peaks (Hz), default 0.8..1.2 x the critical")
+    p.add_argument("--limit", action="append", default=[], metavar="NODE:SPEED_HZ:UM",
+                   help="optimal method: keep the corrected amplitude at NODE and SPEED_HZ "
+                        "below UM (um), e.g. 1:20:400 for the slow-roll limit; repeatable")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--csv", metavar="FILE",
                    help="write the predicted response before and after at every node as CSV "
@@ -67,6 +70,14 @@ def _band(text):
     except ValueError:
         raise CorrectionError([f"--band: expected LO:HI in Hz, got {text!r}"]) from None
     return lo, hi
+
+
+def _limit(text):
+    try:
+        node, speed, um = text.split(":")
+        return int(node), float(speed), float(um) * 1e-6
+    except ValueError:
+        raise CorrectionError([f"--limit: expected NODE:SPEED_HZ:UM, got {text!r}"]) from None
 
 
 def _allowable(system, args, control):
@@ -103,7 +114,8 @@ def run(args) -> int:
         out["optimal"] = optimal_correction(system, ident, planes=args.plane,
                                             control_nodes=args.control_node, band_hz=band,
                                             mode=args.mode_hz, allowable=allowable,
-                                            slow_roll_amplitude=sr)
+                                            slow_roll_amplitude=sr,
+                                            limits=[_limit(t) for t in args.limit])
     if args.csv:
         _atomic_write(args.csv, predictions_csv(out))
     if args.json:
