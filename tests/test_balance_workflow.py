@@ -75,7 +75,10 @@ def test_report_files_and_json_fields(demo, tmp_path):
     assert set(doc["corrections"]) == {"paper", "optimal"}
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "planted" in md and "PASS" in md
-    assert len(paths["plots"]) >= 7
+    assert len(paths["plots"]) >= 8
+    assert (tmp_path / "rep" / "dwell_phasors.csv").read_text().startswith(
+        "run,node,direction,speed_hz,amplitude_um,phase_deg\nbefore,1,x,20")
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
     for p in paths["plots"].values():
         with open(p, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"

@@ -189,3 +189,13 @@ def test_fmi_error_is_re_raised_with_the_time_and_the_fmu_message(fmu):
     with pytest.raises(SimulationError, match="unbalance1_node: expected a node in 1..12"):
         run_runup(fmu, profile=linear_ramp(20, 21, 10), output_interval=1e-3,
                   start_values={"unbalance1_node": 99})
+
+
+def test_model_given_as_a_toml_path(fmu, tmp_path):
+    from rotorfe.loader import resolve_model_path
+    f = tmp_path / "my_rig.toml"
+    f.write_text(resolve_model_path("deepthikumar2013").read_text())
+    r = run_runup(fmu, profile=linear_ramp(50, 51, 10), output_interval=5e-4, model=str(f),
+                  start_values={"ecc_x_0": 1e-5}, progress=False)
+    assert r.metadata["model"] == str(f)
+    assert np.max(np.abs(r.probe(7, "x"))) > 0

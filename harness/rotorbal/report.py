@@ -23,7 +23,8 @@ def _norms(ident) -> dict:
             "norm_resultant_um_sqrt_m": ident.norm / UM}
 
 
-def _table(measures) -> list[dict]:
+def dwell_rows(measures) -> list[dict]:
+    """Averaged dwell phasors of a run as rows (um 0-peak, deg lag)."""
     d = measures.dwell_table
     amp, lag = to_amp_lag(d.phasors)
     rows = []
@@ -44,7 +45,7 @@ def _run_dict(result, m) -> dict:
         "norms": _norms(m.identification),
         "identified_x_coeffs": list(m.identification.x_coeffs),
         "identified_y_coeffs": list(m.identification.y_coeffs),
-        "dwell_phasors": _table(m),
+        "dwell_phasors": dwell_rows(m),
         "checks": result.checks(m),
         "pass": all(c["pass"] for c in result.checks(m)),
         "fmu_wall_s": m.run.metadata["wall_s"],
@@ -101,6 +102,11 @@ def _finite(obj):
     if isinstance(obj, np.generic):
         return _finite(obj.item())
     return obj
+
+
+def write_text(path, text: str) -> None:
+    """Write a text file atomically (temporary file, then rename)."""
+    _atomic_write(Path(path), text)
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -263,21 +269,35 @@ def sweep_effect(result) -> dict | None:
 
 
 def write_report(result, out_dir) -> dict:
-    """Write report.md, report.json and the PNG plots into ``out_dir``.
+    """Write report.md, report.json, dwell_phasors.csv and the PNG plots into ``out_dir``.
+
+    Everything is written into a temporary directory beside ``out_dir`` first and moved in
+    at the end, so a failure leaves no half-written report.
 
     Returns
     -------
     dict
-        ``{"report_md": path, "report_json": path, "plots": {title: path}}``.
+        ``{"report_md": path, "report_json": path, "dwell_phasors_csv": path,
+        "plots": {title: path}}``.
     """
+    import shutil
+
     from rotorbal import plots
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = plots.balance_plots(result, out)
-    doc = result_dict(result)
-    doc["plots"] = {k: os.path.basename(v) for k, v in written.items()}
-    md = markdown(result, doc, doc["plots"])
-    _atomic_write(out / "report.json", json.dumps(doc, indent=1) + "\n")
-    _atomic_write(out / "report.md", md)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        written = plots.balance_plots(result, tmp)
+        doc = result_dict(result)
+        doc["plots"] = {k: os.path.basename(v) for k, v in written.items()}
+        _atomic_write(tmp / "report.json", json.dumps(doc, indent=1) + "\n")
+        result.to_csv(tmp / "dwell_phasors.csv")
+        _atomic_write(tmp / "report.md", markdown(result, doc, doc["plots"]))
+        out.mkdir(parents=True, exist_ok=True)
+        for f in sorted(tmp.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return {"report_md": str(out / "report.md"), "report_json": str(out / "report.json"),
-            "plots": written}
+            "dwell_phasors_csv": str(out / "dwell_phasors.csv"),
+            "plots": {k: str(out / os.path.basename(v)) for k, v in written.items()}}

@@ -373,12 +373,6 @@ def check_model(info: FMUInfo, rotor) -> None:
     if info.n_bearings and info.n_bearings != len(rotor.bearings):
         problems.append(f"{len(rotor.bearings)} bearings in model {rotor.name!r}, but the FMU "
                         f"has force inputs for {info.n_bearings}")
-    if "model" in info.variables:
-        from rotorfe import list_models
-        start = info.variables["model"][2]
-        if start and rotor.name != start and rotor.name not in list_models():
-            problems.append(f"model {rotor.name!r} is not bundled (the FMU's default is "
-                            f"{start!r})")
     if problems:
         raise ModelMismatchError(f"model {rotor.name!r} does not match FMU {info.path}: "
                                  + "; ".join(problems))

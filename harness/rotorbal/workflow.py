@@ -23,10 +23,12 @@ solver so that the uncorrected node-7 peak exceeds the 200 um limit).
 
 from __future__ import annotations
 
+import json
 import math
 import time as _time
 import warnings
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -38,14 +40,14 @@ DEMO_MODEL = "deepthikumar2013"
 # Planted in the demo (FMU parameters, SI: m per m^i with z from node 1 in m).  A cubic
 # eccentricity of the paper's size (tens of um) and a parabolic bow of ~16 um at mid-span;
 # harmonic solution: node-7 peak ~437 um at 167 Hz uncorrected.
-DEMO_PLANTED = {
+DEMO_PLANTED = MappingProxyType({
     "ecc_x_0": 2.0e-5, "ecc_x_1": -1.0e-4, "ecc_x_2": 2.0e-4, "ecc_x_3": -1.0e-4,
     "ecc_y_0": 1.0e-5, "ecc_y_1": -5.0e-5, "ecc_y_2": 1.0e-4, "ecc_y_3": -5.0e-5,
     "bow_x_1": 5.0e-5, "bow_x_2": -4.0e-5,
     "bow_y_1": -2.5e-5, "bow_y_2": 2.0e-5,
     # the probes of a real rig are not clean: 1 um rms white noise on every probe sample
     "probe_noise": 1.0e-6, "noise_seed": 1,
-}
+})
 APPLY_CHOICES = ("optimal", "paper")
 UM = 1e-6
 
@@ -213,8 +215,31 @@ class BalanceResult:
         return out
 
     def to_dict(self) -> dict:
+        """The report.json document (um, deg, Hz, g mm)."""
         from rotorbal.report import result_dict
         return result_dict(self)
+
+    def to_json(self, path=None) -> str:
+        """report.json text (also written to ``path`` if given)."""
+        from rotorbal.report import write_text
+        text = json.dumps(self.to_dict(), indent=1) + "\n"
+        if path is not None:
+            write_text(path, text)
+        return text
+
+    def to_csv(self, path=None) -> str:
+        """Dwell phasors of every run: ``run,node,direction,speed_hz,amplitude_um,phase_deg``."""
+        from rotorbal.report import dwell_rows, write_text
+        lines = ["run,node,direction,speed_hz,amplitude_um,phase_deg"]
+        for m in (self.before, self.after, self.after_other):
+            if m is None:
+                continue
+            lines += [f"{m.label},{r['node']},{r['direction']},{r['speed_hz']:.6f},"
+                      f"{r['amplitude_um']:.6g},{r['phase_deg']:.4f}" for r in dwell_rows(m)]
+        text = "\n".join(lines) + "\n"
+        if path is not None:
+            write_text(path, text)
+        return text
 
 
 def _major(u, v):
