@@ -318,6 +318,8 @@ def balance_plots(result, out_dir) -> dict:
         ("identified before (joint)", result.id_joint.x_coeffs, result.id_joint.y_coeffs, "C2--"),
         ("identified after (subtract)", a.identification.x_coeffs, a.identification.y_coeffs,
          "C1-"),
+        ("identified after (joint)", a.identification_joint.x_coeffs,
+         a.identification_joint.y_coeffs, "C3--"),
     ], title="eccentricity before and after balancing (cf. paper Figs 7-8)",
         path=p("eccentricity.png"))
     written["Eccentricity X(z), Y(z)"] = p("eccentricity.png")

@@ -43,6 +43,7 @@ def _run_dict(result, m) -> dict:
         "slow_roll_um": {str(n): v / UM for n, v in m.slow_roll.items()},
         "slow_roll_speed_hz": result.settings.slow_roll_hz,
         "norms": _norms(m.identification),
+        "norms_joint": _norms(m.identification_joint),
         "identified_x_coeffs": list(m.identification.x_coeffs),
         "identified_y_coeffs": list(m.identification.y_coeffs),
         "dwell_phasors": dwell_rows(m),
@@ -126,6 +127,14 @@ def _poly(c) -> str:
     return " ".join(reversed(terms)) if terms else "0"
 
 
+def _planted_norm(result) -> float:
+    from rotorfe.eccentricity import norm
+    px = [result.planted.get(f"ecc_x_{i}", 0.0) for i in range(6)]
+    py = [result.planted.get(f"ecc_y_{i}", 0.0) for i in range(6)]
+    length = result.id_subtract.length
+    return math.hypot(norm(px, length), norm(py, length)) / UM
+
+
 def markdown(result, doc: dict, plots: dict) -> str:
     """The text of report.md."""
     b, a = doc["before"], doc["after"]
@@ -167,12 +176,19 @@ def markdown(result, doc: dict, plots: dict) -> str:
                          f"{b['slow_roll_um'].get(n, float('nan')):.1f} | "
                          f"{a['slow_roll_um'].get(n, float('nan')):.1f} | "
                          f"{lim['allowable_um']:.0f} |")
-    lines += [f"| Norm ||X|| (um m^0.5) | {b['norms']['norm_x_um_sqrt_m']:.2f} | "
-              f"{a['norms']['norm_x_um_sqrt_m']:.2f} | |",
-              f"| Norm ||Y|| (um m^0.5) | {b['norms']['norm_y_um_sqrt_m']:.2f} | "
-              f"{a['norms']['norm_y_um_sqrt_m']:.2f} | |",
-              f"| Norm resultant (um m^0.5) | {b['norms']['norm_resultant_um_sqrt_m']:.2f} | "
-              f"{a['norms']['norm_resultant_um_sqrt_m']:.2f} | |", "",
+    for key, what in (("norms", "subtract"), ("norms_joint", "joint")):
+        for comp, label in (("x", "of X(z)"), ("y", "of Y(z)"), ("resultant", "resultant")):
+            k = f"norm_{comp}_um_sqrt_m"
+            lines.append(f"| Norm {label} ({what}) (um m^0.5) | {b[key][k]:.2f} | "
+                         f"{a[key][k]:.2f} | |")
+    lines += ["",
+              "Norms (eq. 32) of the eccentricity identified from each run's dwells; after the "
+              "correction the point mass at the plane is seen as part of the distributed "
+              "eccentricity.  The paper's slow-roll subtraction is biased by the bow; the joint "
+              "fit is not.  A low Norm is not the balancing criterion: a point mass at the shaft end, "
+              "fitted by a cubic, can raise the Norm while the response through the critical "
+              "falls." + (f"  Planted: {_planted_norm(result):.2f} um m^0.5."
+                               if result.demo else ""), "",
               f"**Verdict: {'PASS' if doc['pass'] else 'FAIL'}** against the model's limits "
               "after the correction.", ""]
     for chk in result.checks():

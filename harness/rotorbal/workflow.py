@@ -115,8 +115,10 @@ class RunMeasures:
         Averaged phasors at the dwells.
     sweep_table : PhasorTable
         Per-revolution phasors over the whole run.
-    identification : Identification
-        Eccentricity identified from this run's dwells (``subtract``, for the Norms).
+    identification, identification_joint : Identification
+        Eccentricity identified from this run's dwells, ``subtract`` (the paper's) and
+        ``joint`` (with the bow), for the Norms and the eccentricity curves.
+    run : RunupResult
     """
 
     label: str
@@ -127,6 +129,7 @@ class RunMeasures:
     dwell_table: object = field(repr=False)
     sweep_table: object = field(repr=False)
     identification: object = field(repr=False)
+    identification_joint: object = field(repr=False)
     run: RunupResult = field(repr=False)
 
 
@@ -317,10 +320,13 @@ def _measure(label, run: RunupResult, system, settings, control, sweep_start_s):
         warnings.simplefilter("always")
         ident = identify(system, pset, degree=settings.degree,
                          slow_roll_speed_hz=float(dwell.speed_hz[0]), method="subtract")
+        joint = identify(system, pset, degree=settings.degree,
+                         slow_roll_speed_hz=float(dwell.speed_hz[0]), method="joint")
     return RunMeasures(label=label, peak=float(maj[k]), peak_speed_hz=float(table.speed_hz[k]),
                        peak_probe=float(np.max(np.abs(table.phasors[ix][sel]))),
                        slow_roll=sr, dwell_table=dwell, sweep_table=table,
-                       identification=ident, run=run), [str(w.message) for w in caught]
+                       identification=ident, identification_joint=joint, run=run), [
+        str(w.message) for w in caught]
 
 
 def correction_start_values(info, correction, existing: dict) -> dict:
