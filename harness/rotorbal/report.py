@@ -122,9 +122,11 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def _poly(c) -> str:
-    terms = [f"{v:+.4g} z^{i}" if i > 1 else (f"{v:+.4g} z" if i == 1 else f"{v:.4g}")
+    """``a_m z^m + ... + a_0`` with signs, highest power first."""
+    terms = [f"{v:+.4g}" + (f" z^{i}" if i > 1 else (" z" if i == 1 else ""))
              for i, v in enumerate(c)]
-    return " ".join(reversed(terms)) if terms else "0"
+    text = " ".join(reversed(terms)) if terms else "0"
+    return text[1:] if text.startswith("+") else text
 
 
 def _planted_norm(result) -> float:
@@ -240,7 +242,7 @@ def markdown(result, doc: dict, plots: dict) -> str:
     sweep = doc.get("sweep_effect")
     if sweep:
         lines += ["## Sweep-rate effect near the critical", "",
-                  f"Steady state (harmonic solution of the {sweep['harmonic_model']}): node "
+                  f"Steady state, harmonic solution of the {sweep['harmonic_model']}: node "
                   f"{result.control_node} peaks at {sweep['harmonic_peak_um']:.1f} um at "
                   f"{sweep['harmonic_peak_hz']:.2f} Hz.  Uncorrected FMU run-ups:", "",
                   "| sweep rate (Hz/s) | peak (um) | at (Hz) | peak vs steady state (%) | "
@@ -277,7 +279,7 @@ def sweep_effect(result) -> dict | None:
     pred = result.steady
     p, hz = pred.peak(result.control_node)
     return {"harmonic_peak_um": p / UM, "harmonic_peak_hz": hz,
-            "harmonic_model": "identified rotor (joint: eccentricity and bow)",
+            "harmonic_model": "identified rotor (joint fit of eccentricity and bow)",
             "runups": [{"rate_hz_per_s": c.rate_hz_per_s, "peak_um": c.peak / UM,
                         "peak_speed_hz": c.peak_speed_hz,
                         "peak_change_pct": 100 * (c.peak / p - 1),
