@@ -128,3 +128,12 @@ def test_sweep_rate_effect_near_the_critical(demo):
     assert fast.peak < slow.peak < p * 1.01
     assert fast.peak_speed_hz > slow.peak_speed_hz > hz - 0.5
     assert demo.after_other is not None and demo.after_other.label.startswith("after (paper")
+
+
+def test_main_job_runs_the_demo_and_says_where_the_report_is(fmu, tmp_path, capsys):
+    out = tmp_path / "main"
+    assert main(["main", "--fmu", fmu, "--out", str(out), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert f"report: {out / 'report.md'}" in text and "demo" in text
+    doc = json.loads((out / "report.json").read_text())
+    assert doc["demo"] and doc["pass"] and doc["before"]["peak_um"] > 200
