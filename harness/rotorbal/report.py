@@ -124,7 +124,7 @@ def _atomic_write(path: Path, text: str) -> None:
 def _poly(c) -> str:
     """``a_m z^m + ... + a_0`` with signs, highest power first."""
     terms = [f"{v:+.4g}" + (f" z^{i}" if i > 1 else (" z" if i == 1 else ""))
-             for i, v in enumerate(c)]
+             for i, v in enumerate(c) if v != 0]
     text = " ".join(reversed(terms)) if terms else "0"
     return text[1:] if text.startswith("+") else text
 
@@ -154,8 +154,20 @@ def markdown(result, doc: dict, plots: dict) -> str:
               for k, v in result.planted.items()]
     px = [result.planted.get(f"ecc_x_{i}", 0.0) for i in range(6)]
     py = [result.planted.get(f"ecc_y_{i}", 0.0) for i in range(6)]
-    lines += ["", f"Eccentricity X(z) = {_poly(np.trim_zeros(np.array(px), 'b'))} m, "
-              f"Y(z) = {_poly(np.trim_zeros(np.array(py), 'b'))} m (z in m from node 1).", "",
+    bx = [result.planted.get(f"bow_x_{i}", 0.0) for i in range(6)]
+    by = [result.planted.get(f"bow_y_{i}", 0.0) for i in range(6)]
+    what = "Planted" if result.demo else "Given"
+    lines += ["", f"{what} eccentricity X(z) = {_poly(np.trim_zeros(np.array(px), 'b'))} m, "
+              f"Y(z) = {_poly(np.trim_zeros(np.array(py), 'b'))} m; bow X_b(z) = "
+              f"{_poly(np.trim_zeros(np.array(bx), 'b'))} m, Y_b(z) = "
+              f"{_poly(np.trim_zeros(np.array(by), 'b'))} m (z in m from node 1)."
+              + (f"  Point unbalances: " + ", ".join(
+                  f"node {result.planted[f'unbalance{k}_node']} "
+                  f"{result.planted.get(f'unbalance{k}_mass_radius', 0.0) * 1e6:.4g} g mm at "
+                  f"{math.degrees(result.planted.get(f'unbalance{k}_angle', 0.0)) % 360:.1f} deg"
+                  for k in range(1, 10) if result.planted.get(f"unbalance{k}_node"))
+                 if any(result.planted.get(f"unbalance{k}_node") for k in range(1, 10))
+                 else ""), "",
               f"FMU: `{result.fmu['path']}`, GUID `{result.fmu['guid']}`, version "
               f"{result.fmu['version'] or 'n/a'}.", "",
               "## Procedure", "",
