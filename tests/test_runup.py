@@ -13,7 +13,7 @@ from rotorbal.exceptions import (DataFileError, FMUVariableError, ModelMismatchE
                                  ProfileError, SimulationError)
 from rotorbal.runup import (build_profile, coast_down, dwell_profile, linear_ramp,
                             parse_dwells, profile_from_csv, read_fmu_info, run_runup)
-from rotorfe import (Excitation, PointUnbalance, RotorSystem, forcing_vectors,
+from rotorfe import (Excitation, RotorSystem, forcing_vectors,
                      harmonic_response, load_model)
 
 

@@ -12,7 +12,6 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from rotorfe.eccentricity import evaluate
 from rotorfe.phasor import to_amp_lag
 
 UM = 1e-6
