@@ -43,6 +43,7 @@ def _ensure_site_packages():
 
 _ensure_site_packages()
 
+import numpy as np  # noqa: E402
 from pythonfmu import Boolean, Fmi2Slave, Integer, Real, String  # noqa: E402
 from pythonfmu.default_experiment import DefaultExperiment  # noqa: E402
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability  # noqa: E402
@@ -112,6 +113,9 @@ def _interface_counts(models_dir: Path) -> tuple[int, int]:
 
 
 _INPUT, _PARAM = 1, 2
+# Kinds in the table shared with the FMU binary (fmu_src/shim/rotorbearing_shim.c).
+KIND_REAL, KIND_INTEGER, KIND_REAL_INPUT = 1, 2, 3
+BUFFERS_CATEGORY = "rotorbearing.buffers"
 
 
 class RotorBearing(Fmi2Slave):
@@ -222,7 +226,25 @@ class RotorBearing(Fmi2Slave):
         param(Boolean, "Boolean", "speed_extrapolation", True,
               "true: within a step the speed follows the line through the last two speed "
               "inputs (exact for ramps); false: the speed input is held over the step")
+        # Real and Integer values live in numpy arrays (index = value reference) that the
+        # FMU binary reads and, for finite inputs, writes directly (see the C front end);
+        # Boolean and String values stay in the list.
+        n = len(self._values)
+        kinds = np.zeros(n, dtype=np.uint8)
+        self._rvals = np.zeros(n)
+        self._ivals = np.zeros(n, dtype=np.int32)
+        for vr, t in self._types.items():
+            if t == "Real":
+                kinds[vr] = KIND_REAL_INPUT if self._kind.get(vr) == _INPUT else KIND_REAL
+                self._rvals[vr] = self._values[vr] or 0.0
+            elif t == "Integer":
+                kinds[vr] = KIND_INTEGER
+                self._ivals[vr] = self._values[vr] or 0
+        self._kinds = kinds
         self._real_vrs = frozenset(vr for vr, t in self._types.items() if t == "Real")
+        self._int_vrs = frozenset(vr for vr, t in self._types.items() if t == "Integer")
+        self.log(f"buffers r={self._rvals.ctypes.data:x} i={self._ivals.ctypes.data:x} "
+                 f"k={self._kinds.ctypes.data:x} n={n}", Fmi2Status.ok, BUFFERS_CATEGORY)
         self._vr_speed = self._vr["speed"]
         self._f0 = self._vr_speed + 1
         self._f1 = self._f0 + 2 * n_bearings
@@ -239,10 +261,27 @@ class RotorBearing(Fmi2Slave):
         self._vr[var.name] = vr
         if unit:
             self._units[vr] = unit
-        var.getter = lambda vr=vr: self._values[vr]
+        var.getter = lambda vr=vr: self._get(vr)
         var.setter = lambda value, vr=vr: self._set(vr, value)
         self.register_variable(var)
         assert var.value_reference == vr
+
+    def _get(self, vr):
+        t = self._types[vr]
+        if t == "Real":
+            return self._rvals.item(vr)
+        if t == "Integer":
+            return int(self._ivals[vr])
+        return self._values[vr]
+
+    def _store(self, vr, value):
+        t = self._types[vr]
+        if t == "Real":
+            self._rvals[vr] = value
+        elif t == "Integer":
+            self._ivals[vr] = value
+        else:
+            self._values[vr] = value
 
     def _error(self, message: str):
         """Log with status error: the FMU binary then returns fmi2Error for this call."""
@@ -253,7 +292,7 @@ class RotorBearing(Fmi2Slave):
         name = self._names.get(vr, f"valueReference {vr}")
         if kind == _INPUT:
             if isinstance(value, float) and math.isfinite(value):
-                self._values[vr] = value
+                self._rvals[vr] = value
             else:
                 unit = self._units.get(vr, "")
                 self._error(f"{name}: expected a finite number ({unit}), got {value!r}; "
@@ -262,7 +301,10 @@ class RotorBearing(Fmi2Slave):
             self._error(f"{name}: a parameter can only be set before the end of "
                         f"initialisation, got {value!r} during the simulation")
         elif vr in self._names and vr not in self._out_vrs():
-            self._values[vr] = value
+            if self._types[vr] == "Integer" and not -2**31 <= value < 2**31:
+                self._error(f"{name}: expected a 32-bit integer, got {value!r}")
+                return
+            self._store(vr, value)
         else:
             self._error(f"{name}: not an input or parameter; it cannot be set")
 
@@ -278,11 +320,11 @@ class RotorBearing(Fmi2Slave):
             self._set(vr, convert(value))
 
     def set_real(self, vrs, values):
-        values_list = self._values
+        rvals = self._rvals
         for vr, value in zip(vrs, values):
             # Fast path for inputs (every step); everything else through _set.
             if self._kind.get(vr) == _INPUT and value - value == 0.0:
-                values_list[vr] = value
+                rvals[vr] = value
             elif self._types.get(vr) == "Real":
                 self._set(vr, float(value))
             else:
@@ -301,7 +343,7 @@ class RotorBearing(Fmi2Slave):
         out = []
         for vr in vrs:
             if self._types.get(vr) == type_name:
-                out.append(self._values[vr])
+                out.append(self._get(vr))
             else:
                 self._error(f"{self._names.get(vr, f'valueReference {vr}')}: not a "
                             f"{type_name} variable")
@@ -309,12 +351,13 @@ class RotorBearing(Fmi2Slave):
         return out
 
     def get_real(self, vrs):
-        if self._real_vrs.issuperset(vrs):   # fast path: every step
-            v = self._values
-            return [v[i] for i in vrs]
+        if self._real_vrs.issuperset(vrs):   # fast path (when the binary does not serve it)
+            return self._rvals[vrs].tolist()
         return self._typed_get(vrs, "Real", 0.0)
 
     def get_integer(self, vrs):
+        if self._int_vrs.issuperset(vrs):
+            return self._ivals[vrs].tolist()
         return self._typed_get(vrs, "Integer", 0)
 
     def get_boolean(self, vrs):
@@ -336,7 +379,7 @@ class RotorBearing(Fmi2Slave):
         self._initialised = True
 
     def _initialise(self):
-        v = lambda name: self._values[self._vr[name]]
+        v = lambda name: self._get(self._vr[name])
         problems = []
 
         def finite(name, *, minimum=None, positive=False, below=None):
@@ -394,7 +437,7 @@ class RotorBearing(Fmi2Slave):
         seed = v("noise_seed")
         if seed < 0:
             problems.append(f"noise_seed: expected >= 0, got {seed!r}")
-        speed = self._values[self._vr_speed]
+        speed = self._rvals.item(self._vr_speed)
         if problems or rotor is None:
             self._failed = "; ".join(problems)
             for p in problems:
@@ -408,17 +451,17 @@ class RotorBearing(Fmi2Slave):
             system, forcing, cutoff_hz=cutoff, max_step=max_step,
             extrapolate_speed=bool(v("speed_extrapolation")), noise_rms=noise, seed=seed)
         integ.start(self._start_time, speed, steady=bool(v("start_steady")),
-                    forces=self._values[self._f0:self._f1])
+                    forces=self._rvals[self._f0:self._f1].copy())
         self._integ = integ
         self._publish()
 
     def _publish(self):
         integ = self._integ
-        v = self._values
-        v[self._out0:self._out1] = integ.outputs.tolist()
-        v[self._vr_angle] = integ.angle
-        v[self._vr_kp] = integ.keyphasor_time
-        v[self._vr_rev] = integ.revolutions
+        rv = self._rvals
+        rv[self._out0:self._out1] = integ.outputs
+        rv[self._vr_angle] = integ.angle
+        rv[self._vr_kp] = integ.keyphasor_time
+        self._ivals[self._vr_rev] = integ.revolutions
 
     def do_step(self, current_time, step_size):
         integ = self._integ
@@ -426,24 +469,25 @@ class RotorBearing(Fmi2Slave):
             self._error(f"doStep at t = {current_time!r} s: the FMU is not initialised ("
                         f"{self._failed or 'exitInitializationMode was not called'})")
             return True
-        v = self._values
-        forces = v[self._f0:self._f1]
+        rv = self._rvals
+        forces = rv[self._f0:self._f1]
         try:
-            integ.advance(current_time, step_size, v[self._vr_speed],
-                          forces if any(forces) else None)
+            integ.advance(current_time, step_size, rv.item(self._vr_speed),
+                          forces.copy() if forces.any() else None)
         except Exception as exc:   # the host must never see a Python exception
             self._error(f"doStep at t = {current_time!r} s, step {step_size!r} s: "
                         f"{type(exc).__name__}: {exc}")
             return True
-        v[self._out0:self._out1] = integ.outputs.tolist()
-        v[self._vr_angle] = integ.angle
-        v[self._vr_kp] = integ.keyphasor_time
-        v[self._vr_rev] = integ.revolutions
+        rv[self._out0:self._out1] = integ.outputs
+        rv[self._vr_angle] = integ.angle
+        rv[self._vr_kp] = integ.keyphasor_time
+        self._ivals[self._vr_rev] = integ.revolutions
         return True
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return {"values": list(self._values), "initialised": self._initialised,
+        return {"values": list(self._values), "reals": self._rvals.tolist(),
+                "integers": self._ivals.tolist(), "initialised": self._initialised,
                 "failed": self._failed,
                 "integrator": None if self._integ is None else self._integ.get_state()}
 
@@ -454,6 +498,8 @@ class RotorBearing(Fmi2Slave):
                             "instance is not initialised")
                 return
             self._values[:] = state["values"]
+            self._rvals[:] = state["reals"]          # in place: the binary holds the address
+            self._ivals[:] = state["integers"]
             self._initialised = state["initialised"]
             self._failed = state["failed"]
             if state["integrator"] is not None:

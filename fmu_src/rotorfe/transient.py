@@ -40,7 +40,8 @@ sub-step ends exact.
 Approximations (all small, documented): ``W' Ka`` enters the steady state to first order
 and is left out of the transient dynamics (relative size ``W' |Ka| / |K|`` ~ 1e-6 for this
 rotor); the transient dynamics use the speed grid point nearest to the sub-step speed
-(``speed_resolution``, default 2 rad/s: natural frequencies shift by < 0.01 Hz).
+(spacing twice ``speed_resolution``, default 10 rad/s: natural frequencies of the transient
+modes shift by < 0.03 Hz for this rotor).
 """
 
 from __future__ import annotations
@@ -54,7 +55,6 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from .assembly import RotorSystem
 from .exceptions import RotorError
@@ -63,7 +63,40 @@ from .harmonic import dynamic_stiffness
 
 TWO_PI = 2.0 * math.pi
 _CHUNK = 64          # speed grid points per lazily computed table chunk
-_CACHE_MAX = 2048    # transition matrices kept (least recently used dropped)
+_CACHE_MAX = 2048    # static-response tables kept (least recently used dropped)
+_STEP_SIZES_KEPT = 4  # sub-step sizes whose transition matrices are kept
+
+
+# Pade(13) scaling-and-squaring coefficients (Higham 2005, "The scaling and squaring method for
+# the matrix exponential revisited").
+_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+           129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+           40840800.0, 960960.0, 16380.0, 182.0, 1.0)
+_THETA13 = 5.371920351148152
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by Pade(13) scaling and squaring with numpy's own BLAS.
+
+    scipy.linalg.expm goes through scipy's BLAS, which starts worker threads even for these
+    small matrices; their spinning would take a core from the co-simulation host.
+    """
+    norm = np.linalg.norm(a, 1)
+    s = max(0, math.ceil(math.log2(norm / _THETA13))) if norm > _THETA13 else 0
+    a = a / 2.0**s
+    b = _PADE13
+    ident = np.eye(a.shape[0])
+    a2 = a.dot(a)
+    a4 = a2.dot(a2)
+    a6 = a4.dot(a2)
+    u = a.dot(a6.dot(b[13] * a6 + b[11] * a4 + b[9] * a2)
+              + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * ident)
+    v = a6.dot(b[12] * a6 + b[10] * a4 + b[8] * a2) + b[6] * a6 + b[4] * a4 + b[2] * a2 \
+        + b[0] * ident
+    r = np.linalg.solve(v - u, v + u)
+    for _ in range(s):
+        r = r.dot(r)
+    return r
 
 
 class TransientError(RotorError, ValueError):
@@ -106,7 +139,8 @@ class RotorIntegrator:
     extrapolate_speed : bool
         Speed within a step: straight line through the last two inputs (True) or held (False).
     speed_resolution : float
-        Spacing of the speed grid of the tables (rad/s).
+        Spacing of the speed grid of the steady-state table (rad/s); the transient dynamics
+        use a grid twice as coarse.
     noise_rms : float
         White noise added to every probe output at every step (m rms); 0 for none.
     seed : int
@@ -129,7 +163,7 @@ class RotorIntegrator:
 
     def __init__(self, system: RotorSystem, forcing: ForcingVectors, *, probe_nodes=None,
                  cutoff_hz: float = 3000.0, max_step: float = 1e-3,
-                 extrapolate_speed: bool = True, speed_resolution: float = 2.0,
+                 extrapolate_speed: bool = True, speed_resolution: float = 5.0,
                  noise_rms: float = 0.0, seed: int = 0):
         problems = []
         for name, value in (("cutoff_hz", cutoff_hz), ("max_step", max_step),
@@ -151,15 +185,21 @@ class RotorIntegrator:
         self._max_step_tol = self.max_step * (1.0 + 1e-9)
         self.extrapolate_speed = bool(extrapolate_speed)
         self.noise_rms = float(noise_rms)
-        self._dw = float(speed_resolution)
+        self._dw = float(speed_resolution)            # steady-state table (Hermite)
         self._inv_dw = 1.0 / self._dw
+        self._dw_e = 2.0 * self._dw                    # transient dynamics (nearest point)
+        self._inv_dw_e = 1.0 / self._dw_e
         self._wts = np.empty(8)
         self._rng = np.random.default_rng(seed)
 
         n = system.ndof
         # Reduced basis: undamped non-rotating modes below the cut-off, mass-normalised.
         k0 = system.K(0.0)
-        w2, phi = scipy.linalg.eigh(0.5 * (k0 + k0.T), system.M)
+        # K phi = w^2 M phi via M = L L^T (numpy's LAPACK only; see _expm).
+        chol = np.linalg.cholesky(system.M)
+        linv = np.linalg.inv(chol)
+        w2, vec = np.linalg.eigh(linv @ (0.5 * (k0 + k0.T)) @ linv.T)
+        phi = linv.T @ vec
         freq = np.sqrt(np.clip(w2, 0.0, None)) / TWO_PI
         keep = max(int(np.sum(freq < cutoff_hz)), 1)
         self.n_modes = keep
@@ -186,10 +226,18 @@ class RotorIntegrator:
             b_ext[d[1], 2 * i + 1] = 1.0
         self._b_ext = b_ext
 
+        if not system.speed_dependent:
+            l0, l1 = self._row_maps(np.array([0.0, 1.0]))
+            self._affine_rows = (l0, l1 - l0)
+            phi_ = self._phi
+            self._kr0 = phi_.T @ system.K(0.0) @ phi_
+            self._cr0 = phi_.T @ system.C(0.0) @ phi_
+            self._gr = phi_.T @ system.G @ phi_
+            self._yo0 = self._output_matrix(0.0)
         self._fu = forcing.f0 - 1j * forcing.f90               # unbalance phasor per W^2
         self._fb = forcing.kb0 - 1j * forcing.kb90             # bow phasor
         self._xtab: dict[int, np.ndarray] = {}
-        self._prop = _LRU(_CACHE_MAX)
+        self._prop_by_h: dict[int, dict[int, np.ndarray]] = {}
         self._static = _LRU(_CACHE_MAX)
         self._zero_forces = np.zeros(self.n_forces)
         self.start()
@@ -228,20 +276,34 @@ class RotorIntegrator:
         w = (c * _CHUNK + np.arange(_CHUNK + 1)) * dw
         eps = 0.5 * dw
         d = dynamic_stiffness(sysm, w)
-        dd = (dynamic_stiffness(sysm, w + eps) - dynamic_stiffness(sysm, w - eps)) / (2 * eps)
+        if sysm.speed_dependent:
+            dd = (dynamic_stiffness(sysm, w + eps) - dynamic_stiffness(sysm, w - eps)) / (2 * eps)
+        else:   # D = K - W^2 M + i W (C + W G)
+            dd = np.multiply.outer(-2 * w, sysm.M) + 1j * (
+                sysm.C(0.0) + np.multiply.outer(2 * w, sysm.G))
         f = (w * w)[:, None] * self._fu + self._fb
         df = (2 * w)[:, None] * self._fu
         ka = sysm.Ka
+        ein = np.einsum   # not matmul: a complex-by-real matmul here starts BLAS threads
         x0 = np.linalg.solve(d, f[..., None])[..., 0]
-        rhs = np.stack([-1j * self._fu - x0 @ ka.T, df - np.einsum("sij,sj->si", dd, x0)], -1)
+        rhs = np.stack([-1j * self._fu - ein("ij,sj->si", ka, x0),
+                        df - ein("sij,sj->si", dd, x0)], -1)
         sol = np.linalg.solve(d, rhs)
         xa, dx0 = sol[..., 0], sol[..., 1]
-        dxa = np.linalg.solve(d, (-dx0 @ ka.T - np.einsum("sij,sj->si", dd, xa))[..., None])[..., 0]
-        lm = self._row_maps(w)
-        dl = (self._row_maps(w + eps) - self._row_maps(w - eps)) / (2 * eps)
-        app = lambda mat, v: np.einsum("sij,sj->si", mat, v)
-        rows = np.stack([app(lm, x0), app(lm, xa), dw * (app(lm, dx0) + app(dl, x0)),
-                         dw * (app(lm, dxa) + app(dl, xa))], 1)
+        dxa = np.linalg.solve(d, (-ein("ij,sj->si", ka, dx0)
+                                  - ein("sij,sj->si", dd, xa))[..., None])[..., 0]
+        if sysm.speed_dependent:
+            lm = self._row_maps(w)
+            dl = (self._row_maps(w + eps) - self._row_maps(w - eps)) / (2 * eps)
+            app = lambda mat, v: ein("sij,sj->si", mat, v)
+            rows = np.stack([app(lm, x0), app(lm, xa), dw * (app(lm, dx0) + app(dl, x0)),
+                             dw * (app(lm, dxa) + app(dl, xa))], 1)
+        else:   # the row map is affine in speed: L(W) = L0 + W L1
+            l0, l1 = self._affine_rows
+            app = lambda v: ein("ij,sj->si", l0, v) + w[:, None] * ein("ij,sj->si", l1, v)
+            app1 = lambda v: ein("ij,sj->si", l1, v)
+            rows = np.stack([app(x0), app(xa), dw * (app(dx0) + app1(x0)),
+                             dw * (app(dxa) + app1(xa))], 1)
         # Interval k holds its two end points: (8, n) complex, viewed as interleaved reals.
         pairs = np.concatenate([rows[:-1], rows[1:]], 1)
         tab = np.ascontiguousarray(pairs).view(float)
@@ -272,25 +334,39 @@ class RotorIntegrator:
         return wts.dot(tab[k]).view(complex)
 
     def _propagator(self, j: int, h: float, hkey: int) -> np.ndarray:
-        """[E; Yo E] for grid speed ``j * dw`` and step ``h``: E = expm(A_r h)."""
-        p = self._prop.get((j, hkey))
+        """[E; Yo E] for grid speed ``j * dw_e`` and step ``h``: E = expm(A_r h).
+
+        Cached per step size (a few step sizes kept, least recently used dropped).
+        """
+        props = self._prop_by_h.get(hkey)
+        if props is None:
+            if len(self._prop_by_h) >= _STEP_SIZES_KEPT:
+                self._prop_by_h.pop(next(iter(self._prop_by_h)))
+            props = self._prop_by_h[hkey] = {}
+        p = props.get(j)
         if p is not None:
             return p
-
-        def make():
-            sysm = self.system
-            w = j * self._dw
-            r = self.n_modes
-            phi = self._phi
+        sysm = self.system
+        w = j * self._dw_e
+        r = self.n_modes
+        phi = self._phi
+        if sysm.speed_dependent:
             kr = phi.T @ sysm.K(w) @ phi
             cr = phi.T @ (sysm.C(w) + w * sysm.G) @ phi
-            a = np.zeros((2 * r, 2 * r))
-            a[:r, r:] = np.eye(r)
-            a[r:, :r] = -kr
-            a[r:, r:] = -cr
-            e = scipy.linalg.expm(a * h)
-            return np.ascontiguousarray(np.vstack([e, self._output_matrix(w) @ e]))
-        return self._prop.get_or((j, hkey), make)
+            yo = self._output_matrix(w)
+        else:
+            kr, cr, yo = self._kr0, self._cr0 + w * self._gr, self._yo0
+        # State [eta; eta'/w_k] (w_k = sqrt of the modal stiffness) balances the blocks,
+        # so that the exponential is accurate to rounding in every block.
+        wk = np.sqrt(np.maximum(np.abs(np.diag(kr)), 1.0))
+        a = np.zeros((2 * r, 2 * r))
+        a[:r, r:] = np.diag(wk)
+        a[r:, :r] = -kr / wk[:, None]
+        a[r:, r:] = -cr * wk[None, :] / wk[:, None]
+        scale = np.concatenate([np.ones(r), wk])
+        e = _expm(a * h) * scale[:, None] / scale[None, :]
+        p = props[j] = np.ascontiguousarray(np.vstack([e, yo @ e]))
+        return p
 
     def _output_matrix(self, w: float) -> np.ndarray:
         """Outputs from the modal state [eta; eta'] at speed w, shape (n_out, m)."""
@@ -309,7 +385,7 @@ class RotorIntegrator:
         """Rows (reduced, outputs) of the static response to unit external forces."""
         def make():
             sysm = self.system
-            w = j * self._dw
+            w = j * self._dw_e
             s = np.linalg.solve(sysm.K(w), self._b_ext)
             lm = self._row_maps(np.array([w]))[0].real   # static: no velocity rows
             return np.ascontiguousarray(lm @ s)
@@ -345,7 +421,7 @@ class RotorIntegrator:
         ref = speed if steady else 0.0
         z = self._steady(ref, 0.0).real.copy()   # angle 0: Re(X e^{i0})
         if np.any(u):
-            z += self._static_rows(round(ref / self._dw)) @ u
+            z += self._static_rows(round(ref / self._dw_e)) @ u
         m = self._m
         self._z = z[:m].copy()
         self.outputs = z[m:].copy()
@@ -361,14 +437,13 @@ class RotorIntegrator:
         TransientError
             A non-finite speed or force, or a step that is not > 0.
         """
-        if not (step > 0.0 and step < math.inf):
+        if not 0.0 < step < math.inf:
             raise TransientError(f"step: expected a finite step > 0 (s), got {step!r}")
         if speed - speed != 0.0:
             raise TransientError(f"speed: expected a finite speed (rad/s), got {speed!r}")
-        u = self._zero_forces if forces is None else self._forces(forces)
-        a = 0.0
-        if self.extrapolate_speed and self._h_prev > 0.0:
-            a = (speed - self._u_prev) / self._h_prev
+        u = None if forces is None else self._forces(forces)
+        h_prev = self._h_prev
+        a = (speed - self._u_prev) / h_prev if h_prev > 0.0 and self.extrapolate_speed else 0.0
         if step <= self._max_step_tol:
             self._substep(time, step, round(step * 1e12), speed + 0.5 * a * step, a, u)
         else:
@@ -382,16 +457,20 @@ class RotorIntegrator:
         self.accel = a
         self._u_prev = speed
         self._h_prev = step
-        self._forces_now = u
+        self._forces_now = self._zero_forces if u is None else u
         if self.noise_rms > 0.0:
             self._add_noise()
 
     def _substep(self, t0, h, hkey, w, a, u):
-        """One sub-step of length h (s) at constant speed w (rad/s), acceleration a."""
+        """One sub-step of length h (s) at constant speed w (rad/s), acceleration a.
+
+        ``u``: external forces (N) or None for none.
+        """
         if w != self._x_w or a != self._x_a:
             self._x = self._steady(w, a)
             self._x_w = w
             self._x_a = a
+        x = self._x
         th0 = self.angle
         th1 = th0 + w * h
         if th1 >= TWO_PI or th1 < 0.0:
@@ -403,15 +482,15 @@ class RotorIntegrator:
             if th1 >= TWO_PI:    # rounding
                 th1 = 0.0
         self.angle = th1
-        x = self._x
         m = self._m
-        # Transient part at the start = total reduced state - steady state (and static part).
-        y = self._z - (x[:m] * cmath.exp(1j * th0)).real
-        j = math.floor(w * self._inv_dw + 0.5)
-        prop = self._prop.get((j, hkey))
+        j = math.floor(w * self._inv_dw_e + 0.5)
+        props = self._prop_by_h.get(hkey)
+        prop = None if props is None else props.get(j)
         if prop is None:
             prop = self._propagator(j, h, hkey)
-        if u is self._zero_forces or not u.any():
+        # Transient part at the start = total reduced state - steady (and static) part.
+        y = self._z - (x[:m] * cmath.exp(1j * th0)).real
+        if u is None:
             s = prop.dot(y)
         else:
             srows = self._static_rows(j)

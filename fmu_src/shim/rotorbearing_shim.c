@@ -14,6 +14,11 @@
  *   - always passes messages with status warning or worse to the host (others only when the
  *     host enabled logging), and returns fmi2Error from any call during which the slave
  *     logged an error;
+ *   - serves fmi2GetReal/fmi2GetInteger, and fmi2SetReal of finite input values, straight
+ *     from the slave's value arrays (numpy arrays indexed by value reference, whose
+ *     addresses the slave announces in a log message of category "rotorbearing.buffers"):
+ *     this saves a Python call per get/set; anything else (other variables, a non-finite
+ *     input, which the slave then rejects with a message) goes to the slave;
  *   - forwards everything else unchanged.
  * No FMI headers needed: the few FMI 2.0 types are declared below.
  */
@@ -21,6 +26,7 @@
 #include <dlfcn.h>
 #include <pthread.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -140,7 +146,15 @@ typedef struct {
     int log_on;                   /* the host asked for debug logging */
     size_t n_categories;
     char **categories;
+    /* the slave's value arrays (see RotorBearing.py), NULL until announced */
+    double *rvals;
+    int *ivals;
+    const unsigned char *kinds;
+    size_t nvars;
 } Shim;
+
+enum { KIND_REAL = 1, KIND_INTEGER = 2, KIND_REAL_INPUT = 3 };
+#define BUFFERS_CATEGORY "rotorbearing.buffers"
 
 static int category_wanted(const Shim *s, fmi2String category) {
     if (!s->log_on) return 0;
@@ -158,6 +172,18 @@ static void shim_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
     va_start(ap, message);
     vsnprintf(buf, sizeof buf, message ? message : "", ap);
     va_end(ap);
+    if (category && strcmp(category, BUFFERS_CATEGORY) == 0) {
+        unsigned long long r = 0, i = 0, k = 0;
+        size_t nv = 0;
+        if (sscanf(buf, "buffers r=%llx i=%llx k=%llx n=%zu", &r, &i, &k, &nv) == 4 && r && i
+            && k && nv) {
+            s->rvals = (double *)(uintptr_t)r;
+            s->ivals = (int *)(uintptr_t)i;
+            s->kinds = (const unsigned char *)(uintptr_t)k;
+            s->nvars = nv;
+        }
+        return;   /* internal: not for the host */
+    }
     if (status >= fmi2Error) s->error = 1;
     if (s->host.logger && (status != fmi2OK || category_wanted(s, category)))
         s->host.logger(s->host.componentEnvironment, name, status, category, "%s", buf);
@@ -370,13 +396,33 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     FORWARD(F.ExitInitializationMode(S->inner));
 }
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(F.Terminate(S->inner)); }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { FORWARD(F.Reset(S->inner)); }
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    if (c) S->rvals = NULL;   /* the slave object is replaced; it announces its new arrays */
+    FORWARD(F.Reset(S->inner));
+}
+/* 1 when every vr is in the arrays and of one of the two kinds */
+static int all_kind(const Shim *s, const fmi2ValueReference vr[], size_t n, unsigned char a,
+                    unsigned char b) {
+    if (!s->rvals || s->fatal || (n && !vr)) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= s->nvars || (s->kinds[vr[i]] != a && s->kinds[vr[i]] != b)) return 0;
+    return 1;
+}
+
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               fmi2Real v[]) {
+    if (c && all_kind(S, vr, n, KIND_REAL, KIND_REAL_INPUT)) {
+        for (size_t i = 0; i < n; i++) v[i] = S->rvals[vr[i]];
+        return fmi2OK;
+    }
     FORWARD(F.GetReal(S->inner, vr, n, v));
 }
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  fmi2Integer v[]) {
+    if (c && all_kind(S, vr, n, KIND_INTEGER, KIND_INTEGER)) {
+        for (size_t i = 0; i < n; i++) v[i] = S->ivals[vr[i]];
+        return fmi2OK;
+    }
     FORWARD(F.GetInteger(S->inner, vr, n, v));
 }
 EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
@@ -389,6 +435,15 @@ EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], 
 }
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                               const fmi2Real v[]) {
+    if (c && all_kind(S, vr, n, KIND_REAL_INPUT, KIND_REAL_INPUT)) {
+        int finite = 1;
+        for (size_t i = 0; i < n; i++)
+            if (!(v[i] - v[i] == 0.0)) finite = 0;   /* NaN or infinite: the slave rejects it */
+        if (finite) {
+            for (size_t i = 0; i < n; i++) S->rvals[vr[i]] = v[i];
+            return fmi2OK;
+        }
+    }
     FORWARD(F.SetReal(S->inner, vr, n, v));
 }
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,

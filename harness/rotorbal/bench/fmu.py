@@ -1,0 +1,199 @@
+"""RotorBearing FMU benchmarks (issue 4 figures).
+
+* ``fmu_runup``: run-up 5 -> 180 Hz over 35 s at a 1 ms communication step through fmpy's
+  ``FMU2Slave`` with every output (15 Real, 1 Integer) read and recorded after every step,
+  a fresh instance each time (its speed tables are built during the run, as in use).
+  Figures: simulated seconds per wall second of the stepping loop, the time of one whole
+  communication step (set speed, doStep, get outputs) and of the doStep call alone, and
+  instantiation + initialisation time.
+* ``fmu_simulate_fmu``: the same run-up through ``fmpy.simulate_fmu`` (its own Python loop,
+  input table interpolation and recorder), for comparison.
+* ``fmu_memory``: 10 simulated minutes (run-ups and run-downs between 5 and 180 Hz at a 1 ms
+  step, outputs read every step into a fixed-size buffer); resident memory after the first
+  simulated minute and at the end.  Takes ~15 s per sample: run it with few repeats,
+  ``rotorbal bench --only fmu_memory --repeats 1``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_FMU = Path("dist") / "RotorBearing.fmu"
+TWO_PI = 2.0 * math.pi
+F0_HZ, F1_HZ, RUNUP_S, STEP_S = 5.0, 180.0, 35.0, 1e-3
+PLANTED = {"ecc_x_0": 2e-5, "ecc_y_1": 1e-5, "bow_x_1": 1e-5, "unbalance1_node": 7,
+           "unbalance1_mass_radius": 2e-5}
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        pages = int(fh.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+class _Lean:
+    """fmpy FMU2Slave with preallocated ctypes buffers (what a lean master does)."""
+
+    def __init__(self, fmu, unzipdir):
+        from fmpy import read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2Integer, fmi2Real, fmi2ValueReference
+        md = read_model_description(unzipdir)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
+                               modelIdentifier=md.coSimulation.modelIdentifier,
+                               instanceName="bench")
+        real_out = [v.valueReference for v in md.modelVariables
+                    if v.causality == "output" and v.type == "Real"]
+        int_out = [v.valueReference for v in md.modelVariables
+                   if v.causality == "output" and v.type == "Integer"]
+        self.n_real, self.n_int = len(real_out), len(int_out)
+        self.rvr = (fmi2ValueReference * self.n_real)(*real_out)
+        self.rval = (fmi2Real * self.n_real)()
+        self.rbuf = np.ctypeslib.as_array(self.rval)
+        self.ivr = (fmi2ValueReference * self.n_int)(*int_out)
+        self.ival = (fmi2Integer * self.n_int)()
+        self.ibuf = np.ctypeslib.as_array(self.ival)
+        self.svr = (fmi2ValueReference * 1)(vr["speed"])
+        self.sval = (fmi2Real * 1)()
+        self.vr = vr
+
+    def start(self, speed):
+        s = self.slave
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        for k, v in PLANTED.items():
+            if isinstance(v, int):
+                s.setInteger([self.vr[k]], [v])
+            else:
+                s.setReal([self.vr[k]], [v])
+        s.setReal([self.vr["speed"]], [speed])
+        s.exitInitializationMode()
+
+    def steps(self, speeds, out):
+        """One communication step per speed; outputs into ``out`` rows (cyclically)."""
+        s = self.slave
+        c = s.component
+        set_r, get_r, get_i, do = s.fmi2SetReal, s.fmi2GetReal, s.fmi2GetInteger, s.fmi2DoStep
+        svr, sval, rvr, rval, ivr, ival = self.svr, self.sval, self.rvr, self.rval, self.ivr, self.ival
+        rbuf, ibuf, nr, ni = self.rbuf, self.ibuf, self.n_real, self.n_int
+        rows = out.shape[0]
+        t = self.t
+        n0 = self.n
+        for i, w in enumerate(speeds):
+            sval[0] = w
+            set_r(c, svr, 1, sval)
+            do(c, t, STEP_S, 1)
+            t = (n0 + i + 1) * STEP_S
+            get_r(c, rvr, nr, rval)
+            get_i(c, ivr, ni, ival)
+            row = out[(n0 + i) % rows]
+            row[:nr] = rbuf
+            row[nr:] = ibuf
+        self.t = t
+        self.n = n0 + len(speeds)
+
+    def close(self):
+        self.slave.terminate()
+        self.slave.freeInstance()
+
+
+def _runup_speeds():
+    n = int(round(RUNUP_S / STEP_S))
+    t = np.arange(n) * STEP_S
+    return (TWO_PI * (F0_HZ + (F1_HZ - F0_HZ) * t / RUNUP_S)).tolist()
+
+
+def _runup(fmu) -> dict:
+    from fmpy import extract
+    d = tempfile.mkdtemp(prefix="rotorbal_bench_fmu_")
+    try:
+        extract(str(fmu), d)
+        speeds = _runup_speeds()
+        t0 = time.perf_counter()
+        lean = _Lean(fmu, d)
+        lean.start(speeds[0])
+        lean.t, lean.n = 0.0, 0
+        t_init = time.perf_counter() - t0
+        out = np.empty((len(speeds), lean.n_real + lean.n_int))
+        t0 = time.perf_counter()
+        lean.steps(speeds, out)
+        wall = time.perf_counter() - t0
+        # doStep alone (each call timed), continuing as a run-down
+        s, c = lean.slave, lean.slave.component
+        n_do = 5000
+        t = lean.t
+        do_s = 0.0
+        clock = time.perf_counter
+        for i, w in enumerate(speeds[::-1][:n_do]):
+            lean.sval[0] = w
+            s.fmi2SetReal(c, lean.svr, 1, lean.sval)
+            a = clock()
+            s.fmi2DoStep(c, t + i * STEP_S, STEP_S, 1)
+            do_s += clock() - a
+        do_us = do_s / n_do * 1e6
+        lean.close()
+        return {"fmu_runup_sim_s_per_wall_s": RUNUP_S / wall,
+                "fmu_comm_step_us": wall / len(speeds) * 1e6,
+                "fmu_dostep_us": do_us,
+                "fmu_instantiate_init_s": t_init}
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def _simulate_fmu(fmu) -> dict:
+    from fmpy import simulate_fmu
+    zero = (0.0, 0.0, 0.0, 0.0)
+    sig = np.array([(0.0, TWO_PI * F0_HZ, *zero), (RUNUP_S, TWO_PI * F1_HZ, *zero)],
+                   dtype=[("time", float), ("speed", float)]
+                   + [(f"bearing{k}_f{a}", float) for k in (1, 2) for a in "xy"])
+    t0 = time.perf_counter()
+    simulate_fmu(str(fmu), stop_time=RUNUP_S, output_interval=STEP_S, input=sig,
+                 start_values=dict(PLANTED))
+    wall = time.perf_counter() - t0
+    return {"fmu_simulate_fmu_sim_s_per_wall_s": RUNUP_S / wall}
+
+
+def _memory(fmu, minutes: float = 10.0) -> dict:
+    from fmpy import extract
+    d = tempfile.mkdtemp(prefix="rotorbal_bench_fmu_")
+    try:
+        extract(str(fmu), d)
+        up = _runup_speeds()
+        cycle = up + up[::-1]                       # 70 s: up and down
+        n_total = int(round(minutes * 60.0 / STEP_S))
+        lean = _Lean(fmu, d)
+        lean.start(cycle[0])
+        lean.t, lean.n = 0.0, 0
+        out = np.empty((1000, lean.n_real + lean.n_int))
+        chunk = int(round(10.0 / STEP_S))           # sample memory every 10 s simulated
+        rss = []
+        t0 = time.perf_counter()
+        while lean.n < n_total:
+            k = lean.n % len(cycle)
+            part = cycle[k:k + chunk]
+            lean.steps(part, out)
+            rss.append((lean.n * STEP_S, _rss_mb()))
+        wall = time.perf_counter() - t0
+        lean.close()
+        after_1min = next(m for t, m in rss if t >= 60.0)
+        return {"fmu_rss_after_1min_mb": after_1min, "fmu_rss_after_10min_mb": rss[-1][1],
+                "fmu_rss_growth_1_to_10min_mb": rss[-1][1] - after_1min,
+                "fmu_rss_peak_mb": max(m for _, m in rss),
+                "fmu_10min_sim_s_per_wall_s": n_total * STEP_S / wall}
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def benchmarks():
+    fmu = DEFAULT_FMU
+    return [("fmu_runup", lambda: _runup(fmu)),
+            ("fmu_simulate_fmu", lambda: _simulate_fmu(fmu)),
+            ("fmu_memory", lambda: _memory(fmu))]
