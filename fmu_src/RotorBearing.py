@@ -225,7 +225,8 @@ class RotorBearing(Fmi2Slave):
               "start at rest (static equilibrium)")
         param(Boolean, "Boolean", "speed_extrapolation", True,
               "true: within a step the speed follows the line through the last two speed "
-              "inputs (exact for ramps); false: the speed input is held over the step")
+              "inputs when the slope before agrees (exact for ramps; a jump is held); "
+              "false: the speed input is held over the step")
         # Real and Integer values live in numpy arrays (index = value reference) that the
         # FMU binary reads and, for finite inputs, writes directly (see the C front end);
         # Boolean and String values stay in the list.

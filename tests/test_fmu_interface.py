@@ -172,6 +172,9 @@ def test_reset_gives_a_fresh_instance(fmu):
         first = f.run(1e-3, w)
         f.slave.terminate()
         f.slave.reset()
+        # straight after the reset: the new instance's values, not the old outputs
+        assert f.slave.getReal([f.vr[n] for n in PROBES]) == [0.0] * len(PROBES)
+        assert f.revolutions() == 0
         f.initialise(PARAMS, w[0])
         assert np.array_equal(f.run(1e-3, w), first)
         assert not errors(f)

@@ -102,13 +102,15 @@ def test_fast_sweep_through_the_critical_matches_full_newmark(system, forcing):
     h_ref = 2e-5
     ref = newmark_reference(system, forcing, w0, acc, duration, h_ref)
     dofs = probe_dofs(system)
-    for h in (1e-3, 2e-3):
+    # Besides the integration error, the first two steps hold the speed (no input slope
+    # known yet): an angle lag of acc h^2 = 0.9 mrad at 1 ms, 3.5 mrad at 2 ms.
+    for h, tol in ((1e-3, 2e-3), (2e-3, 4e-3)):
         t = np.arange(0.0, duration + 1e-12, h)
         res = simulate(RotorIntegrator(system, forcing), time=t, speed=w0 + acc * t)
         idx = np.round(t / h_ref).astype(int)
         r = ref[idx][:, dofs]
         err = np.max(np.abs(res.outputs[:, :len(dofs)] - r)) / np.max(np.abs(r))
-        assert err < 2e-3, (h, err)
+        assert err < tol, (h, err)
 
 
 def test_keyphasor_and_revolutions(system, forcing):
@@ -135,9 +137,21 @@ def test_ramp_angle_is_the_integral_of_the_speed(system, forcing):
         t = np.arange(0.0, 0.4 + 1e-12, h)
         res = simulate(RotorIntegrator(system, forcing), time=t, speed=w0 + acc * t)
         theta = w0 * t + 0.5 * acc * t * t
-        exact = np.mod(theta, TWO_PI)
-        # the first step has no previous input: held speed there, then exact
-        assert np.allclose(res.angle[2:], exact[2:] - 0.5 * acc * h * h, atol=1e-9)
+        # The first two steps hold the speed (no slope yet, then a slope without one to
+        # confirm it), which lags the angle by acc h^2 for good; exact after that.
+        lag = np.angle(np.exp(1j * (res.angle - theta)))
+        assert np.allclose(lag[2:], -acc * h * h, atol=1e-9)
+
+
+def test_jump_in_the_speed_input_is_held_not_extrapolated(system, forcing):
+    integ = RotorIntegrator(system, forcing)
+    integ.start(0.0, 100.0)
+    for i in range(3):
+        integ.advance(i * 1e-3, 1e-3, 100.0)
+    integ.advance(3e-3, 1e-3, 600.0)           # a jump: no overshoot to 1100 rad/s
+    assert integ.speed == 600.0 and integ.accel == 0.0
+    integ.advance(4e-3, 1e-3, 600.0)
+    assert integ.speed == 600.0
 
 
 def test_static_external_force_balances_the_bearings(system):

@@ -32,8 +32,9 @@ When the speed (or the force input) changes, the steady-state part changes and t
 part takes up the difference, so the total state stays continuous: for speed held constant
 within each sub-step this is the exact solution of the reduced model.  The speed within a
 communication step is either held (zero-order hold, ``extrapolate_speed=False``) or follows
-the straight line through the last two speed inputs (``True``, exact for ramps, so results
-do not depend on the communication step); a step is cut into sub-steps of at most
+the straight line through the last two speed inputs (``True``: exact for ramps, so results
+do not depend on the communication step; used only when the slope before agrees within 50 %,
+so a jump in the input is held, not extrapolated); a step is cut into sub-steps of at most
 ``max_step`` with the speed at each sub-step's midpoint, which makes the angle at the
 sub-step ends exact.
 
@@ -137,7 +138,8 @@ class RotorIntegrator:
     max_step : float
         Longest internal sub-step (s).
     extrapolate_speed : bool
-        Speed within a step: straight line through the last two inputs (True) or held (False).
+        Speed within a step: straight line through the last two inputs (True; held when the
+        slope changed by more than half since the step before) or held (False).
     speed_resolution : float
         Spacing of the speed grid of the steady-state table (rad/s); the transient dynamics
         use a grid twice as coarse.
@@ -415,6 +417,7 @@ class RotorIntegrator:
         self.accel = 0.0
         self._u_prev = speed
         self._h_prev = 0.0
+        self._slope_prev = 0.0
         self._forces_now = u
         self._x = None
         self._x_w = self._x_a = math.nan
@@ -443,7 +446,15 @@ class RotorIntegrator:
             raise TransientError(f"speed: expected a finite speed (rad/s), got {speed!r}")
         u = None if forces is None else self._forces(forces)
         h_prev = self._h_prev
-        a = (speed - self._u_prev) / h_prev if h_prev > 0.0 and self.extrapolate_speed else 0.0
+        a = 0.0
+        slope = (speed - self._u_prev) / h_prev if h_prev > 0.0 else 0.0
+        if self.extrapolate_speed:
+            # Continue the slope of the last two inputs when the one before agrees: exact
+            # for ramps (from their third step on); a step in the input is held instead
+            # of being extrapolated into an overshoot.
+            prev = self._slope_prev
+            if abs(slope - prev) <= 0.5 * max(abs(slope), abs(prev)):
+                a = slope
         if step <= self._max_step_tol:
             self._substep(time, step, round(step * 1e12), speed + 0.5 * a * step, a, u)
         else:
@@ -457,6 +468,7 @@ class RotorIntegrator:
         self.accel = a
         self._u_prev = speed
         self._h_prev = step
+        self._slope_prev = slope
         self._forces_now = self._zero_forces if u is None else u
         if self.noise_rms > 0.0:
             self._add_noise()
@@ -529,6 +541,7 @@ class RotorIntegrator:
         return {"time": self.time, "angle": self.angle, "revolutions": self.revolutions,
                 "keyphasor_time": self.keyphasor_time, "speed": self.speed,
                 "accel": self.accel, "u_prev": self._u_prev, "h_prev": self._h_prev,
+                "slope_prev": self._slope_prev,
                 "z": self._z.tolist(), "outputs": self.outputs.tolist(),
                 "forces": self._forces_now.tolist(),
                 "rng": self._rng.bit_generator.state}
@@ -543,6 +556,7 @@ class RotorIntegrator:
         self.accel = float(state["accel"])
         self._u_prev = float(state["u_prev"])
         self._h_prev = float(state["h_prev"])
+        self._slope_prev = float(state["slope_prev"])
         self._z = np.array(state["z"], dtype=float)
         self.outputs = np.array(state["outputs"], dtype=float)
         self._forces_now = np.array(state["forces"], dtype=float)
