@@ -285,8 +285,11 @@ class RotorBearing(Fmi2Slave):
             self._values[vr] = value
 
     def _error(self, message: str):
-        """Log with status error: the FMU binary then returns fmi2Error for this call."""
-        self.log(message, Fmi2Status.error)
+        """Log with status error: the FMU binary then returns fmi2Error for this call.
+
+        '%' is doubled: FMI loggers treat the message as a printf format.
+        """
+        self.log(message.replace("%", "%%"), Fmi2Status.error)
 
     def _set(self, vr, value):
         kind = self._kind.get(vr)

@@ -51,6 +51,7 @@ def test_non_finite_force_input_gives_fmi2error(fmu):
     ({"unbalance3_node": 13, "unbalance3_mass_radius": 1e-5}, ["unbalance3_node", "1..12"]),
     ({"unbalance2_node": 0, "unbalance2_mass_radius": 1e-5}, ["unbalance2_node"]),
     ({"model": "no_such_rotor"}, ["model", "no_such_rotor"]),
+    ({"model": "50%s_%n_rotor"}, ["model", "50%s_%n_rotor"]),    # printf-safe messages
     ({"shaft_damping_ratio": -0.01}, ["shaft_damping_ratio", "-0.01"]),
     ({"probe_noise": -1e-6}, ["probe_noise"]),
     ({"max_step": 0.0}, ["max_step"]),
