@@ -474,10 +474,10 @@ class RotorBearing(Fmi2Slave):
                         f"{self._failed or 'exitInitializationMode was not called'})")
             return True
         rv = self._rvals
-        forces = rv[self._f0:self._f1]
+        forces = rv[self._f0:self._f1].tolist()
         try:
             integ.advance(current_time, step_size, rv.item(self._vr_speed),
-                          forces.copy() if forces.any() else None)
+                          forces if any(forces) else None)
         except Exception as exc:   # the host must never see a Python exception
             self._error(f"doStep at t = {current_time!r} s, step {step_size!r} s: "
                         f"{type(exc).__name__}: {exc}")

@@ -99,11 +99,13 @@ def test_fast_sweep_through_the_critical_matches_full_newmark(system, forcing):
     """140 Hz/s through the first bending critical: a large sweep transient."""
     w0, w1, duration = TWO_PI * 150.0, TWO_PI * 185.0, 0.25
     acc = (w1 - w0) / duration
-    h_ref = 2e-5
-    ref = newmark_reference(system, forcing, w0, acc, duration, h_ref)
+    # Newmark's own error (~0.1 % here at 20 us) removed by Richardson extrapolation.
+    h_ref = 4e-5
+    ref = (4 * newmark_reference(system, forcing, w0, acc, duration, h_ref / 2)[::2]
+           - newmark_reference(system, forcing, w0, acc, duration, h_ref)) / 3
     dofs = probe_dofs(system)
-    # Besides the integration error, the first two steps hold the speed (no input slope
-    # known yet): an angle lag of acc h^2 = 0.9 mrad at 1 ms, 3.5 mrad at 2 ms.
+    # Most of the difference is the angle lag from the first two steps, which hold the
+    # speed (no input slope known yet): acc h^2 = 0.9 mrad at 1 ms, 3.5 mrad at 2 ms.
     for h, tol in ((1e-3, 2e-3), (2e-3, 4e-3)):
         t = np.arange(0.0, duration + 1e-12, h)
         res = simulate(RotorIntegrator(system, forcing), time=t, speed=w0 + acc * t)

@@ -239,6 +239,7 @@ class RotorIntegrator:
         self._fu = forcing.f0 - 1j * forcing.f90               # unbalance phasor per W^2
         self._fb = forcing.kb0 - 1j * forcing.kb90             # bow phasor
         self._xtab: dict[int, np.ndarray] = {}
+        self._intervals: dict[int, np.ndarray] = {}
         self._prop_by_h: dict[int, dict[int, np.ndarray]] = {}
         self._static = _LRU(_CACHE_MAX)
         self._zero_forces = np.zeros(self.n_forces)
@@ -310,6 +311,9 @@ class RotorIntegrator:
         pairs = np.concatenate([rows[:-1], rows[1:]], 1)
         tab = np.ascontiguousarray(pairs).view(float)
         self._xtab[c] = tab
+        first = c * _CHUNK
+        for k in range(_CHUNK):     # per-interval views: one dict lookup per step
+            self._intervals[first + k] = tab[k]
         return tab
 
     def steady_rows(self, speed: float, accel: float = 0.0) -> np.ndarray:
@@ -321,10 +325,9 @@ class RotorIntegrator:
         x = speed * self._inv_dw
         i = math.floor(x)
         u = x - i
-        c, k = divmod(i, _CHUNK)
-        tab = self._xtab.get(c)
-        if tab is None:
-            tab = self._chunk(c)
+        block = self._intervals.get(i)
+        if block is None:
+            block = self._chunk(i // _CHUNK)[i % _CHUNK]
         u2 = u * u
         u3 = u2 * u
         h00 = 2 * u3 - 3 * u2 + 1
@@ -333,7 +336,7 @@ class RotorIntegrator:
         h11 = u3 - u2
         wts = self._wts
         wts[:] = (h00, accel * h00, h10, accel * h10, h01, accel * h01, h11, accel * h11)
-        return wts.dot(tab[k]).view(complex)
+        return wts.dot(block).view(complex)
 
     def _propagator(self, j: int, h: float, hkey: int) -> np.ndarray:
         """[E; Yo E] for grid speed ``j * dw_e`` and step ``h``: E = expm(A_r h).

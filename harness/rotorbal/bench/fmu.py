@@ -3,7 +3,8 @@
 * ``fmu_runup``: run-up 5 -> 180 Hz over 35 s at a 1 ms communication step through fmpy's
   ``FMU2Slave`` with every output (15 Real, 1 Integer) read and recorded after every step,
   a fresh instance each time (its speed tables are built during the run, as in use).
-  Figures: simulated seconds per wall second of the stepping loop, the time of one whole
+  Figures: simulated seconds per wall second of the stepping loop (and per CPU second of
+  the process, all threads: insensitive to other load on the machine), the time of one whole
   communication step (set speed, doStep, get outputs) and of the doStep call alone, and
   instantiation + initialisation time.
 * ``fmu_simulate_fmu``: the same run-up through ``fmpy.simulate_fmu`` (its own Python loop,
@@ -123,9 +124,11 @@ def _runup(fmu) -> dict:
         lean.t, lean.n = 0.0, 0
         t_init = time.perf_counter() - t0
         out = np.empty((len(speeds), lean.n_real + lean.n_int))
+        c0 = time.process_time()
         t0 = time.perf_counter()
         lean.steps(speeds, out)
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         # doStep alone (each call timed), continuing as a run-down
         s, c = lean.slave, lean.slave.component
         n_do = 5000
@@ -141,6 +144,7 @@ def _runup(fmu) -> dict:
         do_us = do_s / n_do * 1e6
         lean.close()
         return {"fmu_runup_sim_s_per_wall_s": RUNUP_S / wall,
+                "fmu_runup_sim_s_per_cpu_s": RUNUP_S / cpu,
                 "fmu_comm_step_us": wall / len(speeds) * 1e6,
                 "fmu_dostep_us": do_us,
                 "fmu_instantiate_init_s": t_init}
