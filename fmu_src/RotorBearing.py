@@ -17,7 +17,6 @@ import hashlib
 import importlib.util
 import math
 import sys
-import tomllib
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -107,9 +106,8 @@ class _Real(Real):
 
 def _interface_counts(models_dir: Path) -> tuple[int, int]:
     """Probes and bearings of the default model: they fix the variable names."""
-    with open(models_dir / f"{DEFAULT_MODEL}.toml", "rb") as fh:
-        data = tomllib.load(fh)
-    return len(data.get("probes", [])), len(data.get("bearings", []))
+    rotor = core.load_model(DEFAULT_MODEL, models_dir)
+    return len(rotor.probes), len(rotor.bearings)
 
 
 _INPUT, _PARAM = 1, 2
