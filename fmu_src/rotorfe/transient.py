@@ -56,6 +56,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from .assembly import RotorSystem
 from .exceptions import RotorError
@@ -197,10 +198,13 @@ class RotorIntegrator:
         n = system.ndof
         # Reduced basis: undamped non-rotating modes below the cut-off, mass-normalised.
         k0 = system.K(0.0)
-        # K phi = w^2 M phi via M = L L^T (numpy's LAPACK only; see _expm).
+        # K phi = w^2 M phi via M = L L^T.  (Chosen so that no BLAS worker threads start:
+        # numpy's eigh and scipy's generalised eigh start them here, scipy's standard
+        # eigh does not; spinning workers would take a core from the host.)
         chol = np.linalg.cholesky(system.M)
         linv = np.linalg.inv(chol)
-        w2, vec = np.linalg.eigh(linv @ (0.5 * (k0 + k0.T)) @ linv.T)
+        a = linv @ (0.5 * (k0 + k0.T)) @ linv.T
+        w2, vec = scipy.linalg.eigh(0.5 * (a + a.T), driver="evr")
         phi = linv.T @ vec
         freq = np.sqrt(np.clip(w2, 0.0, None)) / TWO_PI
         keep = max(int(np.sum(freq < cutoff_hz)), 1)
