@@ -11,7 +11,17 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.simulation import instantiate_fmu
 
+from rotorfe import Excitation, PointUnbalance
+
 TWO_PI = 2 * math.pi
+# Every kind of excitation at once, as FMU parameters and as the core's Excitation.
+FULL_PARAMS = {"ecc_x_0": 2e-5, "ecc_y_1": 1e-5, "ecc_x_2": -1e-5, "bow_x_1": 1e-5,
+               "bow_y_2": -5e-6, "unbalance1_node": 7, "unbalance1_mass_radius": 2e-5,
+               "unbalance1_angle": 0.3, "unbalance2_node": 1, "unbalance2_mass_radius": 5e-6,
+               "unbalance2_angle": 2.0}
+FULL_EXCITATION = Excitation(ecc_x=(2e-5, 0.0, -1e-5), ecc_y=(0.0, 1e-5), bow_x=(0.0, 1e-5),
+                             bow_y=(0.0, 0.0, -5e-6),
+                             points=(PointUnbalance(7, 2e-5, 0.3), PointUnbalance(1, 5e-6, 2.0)))
 PROBES = tuple(f"probe{k}_{a}" for k in range(1, 6) for a in "xy")
 FORCES = tuple(f"bearing{k}_force_{a}" for k in (1, 2) for a in "xy")
 OUTPUTS = PROBES + FORCES + ("angle", "keyphasor_time")

@@ -8,18 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from fmu_driver import PROBES, TWO_PI, Fmu, column, fit_1x
+from fmu_driver import FULL_EXCITATION, FULL_PARAMS, PROBES, TWO_PI, Fmu, column, fit_1x
 from fmu_fixture import fmu_path
-from rotorfe import (Excitation, PointUnbalance, RotorSystem, forcing_vectors,
-                     harmonic_response, load_model)
+from rotorfe import RotorSystem, forcing_vectors, harmonic_response, load_model
 
-PARAMS = {"ecc_x_0": 2e-5, "ecc_y_1": 1e-5, "ecc_x_2": -1e-5, "bow_x_1": 1e-5,
-          "bow_y_2": -5e-6, "unbalance1_node": 7, "unbalance1_mass_radius": 2e-5,
-          "unbalance1_angle": 0.3, "unbalance2_node": 1, "unbalance2_mass_radius": 5e-6,
-          "unbalance2_angle": 2.0}
-EXC = Excitation(ecc_x=(2e-5, 0.0, -1e-5), ecc_y=(0.0, 1e-5), bow_x=(0.0, 1e-5),
-                 bow_y=(0.0, 0.0, -5e-6),
-                 points=(PointUnbalance(7, 2e-5, 0.3), PointUnbalance(1, 5e-6, 2.0)))
+PARAMS, EXC = FULL_PARAMS, FULL_EXCITATION
 SPEEDS_HZ = (20.0, 100.0, 150.0, 161.4, 180.0)
 
 

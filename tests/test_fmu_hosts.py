@@ -3,7 +3,6 @@ dlopens the binary with nothing preloaded and an empty environment."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import zipfile

@@ -219,3 +219,23 @@ def test_zero_and_reverse_speed(fmu):
         assert f.revolutions() == -25
         assert np.all((rows[:, column("angle")] >= 0) & (rows[:, column("angle")] < TWO_PI))
         assert rows[-1, column("keyphasor_time")] == pytest.approx(24 / 25, abs=1e-9)
+
+
+def test_variable_communication_steps(fmu):
+    """Steps of any size, also longer than max_step (sub-steps), keep the exact steady state."""
+    from fmu_driver import FULL_EXCITATION as EXC, FULL_PARAMS as FULL
+    from rotorfe import RotorSystem, forcing_vectors, harmonic_response, load_model
+
+    system = RotorSystem(load_model("deepthikumar2013"))
+    w = TWO_PI * 161.4
+    fv = forcing_vectors(system, EXC)
+    q = harmonic_response(system, [w], fv.phasor([w]))[0]
+    q = np.array([q[system.dof(p.node, a)] for p in system.rotor.probes for a in "uv"])
+    steps = [7e-4, 1.3e-3, 3.1e-3, 2e-5, 1e-3, 5e-3] * 20
+    with Fmu(fmu, params=FULL, speed=w) as f:
+        for h in steps:
+            f.step(h, w)
+            expected = np.real(q * np.exp(1j * w * f.t))
+            got = f.outputs()[:len(PROBES)]
+            assert np.max(np.abs(got - expected)) < 1e-4 * np.max(np.abs(q))
+        assert f.outputs()[column("angle")] == pytest.approx(np.mod(w * f.t, TWO_PI), abs=1e-8)
