@@ -7,20 +7,21 @@ class RotorError(Exception):
     """Base class of every error the core raises on purpose."""
 
 
-class ModelError(RotorError, ValueError):
-    """A rotor definition is invalid.
-
-    Carries every problem found, so a user fixes them all in one pass.
+class ProblemsMixin:
+    """Gives an exception the full list of problems found, each naming field, value and
+    expectation, and a message that lists them all (``source: N problems: ...``).
 
     Parameters
     ----------
-    problems : list of str
-        One line per problem, each naming the key path, the value and what was expected.
+    problems : list of str or str
+        One line per problem.
     source : str, optional
-        File name (or other origin) of the definition.
+        File name (or other origin) of the data.
     """
 
     def __init__(self, problems, source=None):
+        if isinstance(problems, str):
+            problems = [problems]
         self.problems = list(problems)
         self.source = source
         where = f"{source}: " if source else ""
@@ -29,6 +30,11 @@ class ModelError(RotorError, ValueError):
         else:
             msg = f"{where}{len(self.problems)} problems:\n  " + "\n  ".join(self.problems)
         super().__init__(msg)
+
+
+class ModelError(ProblemsMixin, RotorError, ValueError):
+    """A rotor definition is invalid; carries every problem found (see :class:`ProblemsMixin`),
+    so a user fixes them all in one pass."""
 
 
 class UnsupportedRotorError(ModelError):

@@ -7,6 +7,8 @@ message and exits with status 2) and a built-in exception, so callers can also c
 
 from __future__ import annotations
 
+from rotorfe.exceptions import ProblemsMixin
+
 
 class RotorbalError(Exception):
     """Base class of every error the harness raises on purpose."""
@@ -37,27 +39,8 @@ class KeyphasorWarning(PhasorWarning):
 
 
 # --- balancing solver (issue 3) --------------------------------------------------------------
-class _ProblemsError(RotorbalError, ValueError):
-    """An error carrying every problem found, each naming the field, value and expectation.
-
-    Parameters
-    ----------
-    problems : list of str
-    source : str, optional
-        File name (or other origin) of the data.
-    """
-
-    def __init__(self, problems, source=None):
-        if isinstance(problems, str):
-            problems = [problems]
-        self.problems = list(problems)
-        self.source = source
-        where = f"{source}: " if source else ""
-        if len(self.problems) == 1:
-            msg = f"{where}{self.problems[0]}"
-        else:
-            msg = f"{where}{len(self.problems)} problems:\n  " + "\n  ".join(self.problems)
-        super().__init__(msg)
+class _ProblemsError(ProblemsMixin, RotorbalError, ValueError):
+    """An error carrying every problem found (see :class:`rotorfe.exceptions.ProblemsMixin`)."""
 
 
 class PhasorFileError(_ProblemsError, DataFileError):
