@@ -105,13 +105,7 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
     path : path, optional
         Save the figure there (and close it).
     """
-    tables = list(tables) if isinstance(tables, (list, tuple)) else [tables]
-    labels = list(labels or ([""] if len(tables) == 1 else
-                             [f"run {i + 1}" for i in range(len(tables))]))
-    first = tables[0]
-    if probes is None:
-        xs = [p for p, loc in zip(first.probes, first.locations) if loc and loc[1] == "x"]
-        probes = xs or list(first.probes)
+    tables, labels, probes = _tables_labels_probes(tables, labels, probes)
     fig, (a1, a2) = _fig(2, 1, figsize=(9, 7), sharex=True)
     colors = [f"C{i}" for i in range(10)]
     styles = ["-", "--", ":", "-."]
@@ -140,6 +134,19 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
     return a1
 
 
+def _tables_labels_probes(tables, labels, probes):
+    """Phasor tables as a list, a label per table, and the probes to show (default: the
+    first table's x probes, or all of them)."""
+    tables = list(tables) if isinstance(tables, (list, tuple)) else [tables]
+    labels = list(labels or ([""] if len(tables) == 1 else
+                             [f"run {i + 1}" for i in range(len(tables))]))
+    if probes is None:
+        first = tables[0]
+        xs = [p for p, loc in zip(first.probes, first.locations) if loc and loc[1] == "x"]
+        probes = xs or list(first.probes)
+    return tables, labels, probes
+
+
 def _break_wraps(x, phase_deg):
     """Insert NaN where a 0..360 phase wraps, so the line is not drawn across the plot."""
     x = np.asarray(x, float)
@@ -151,13 +158,7 @@ def _break_wraps(x, phase_deg):
 def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, path=None):
     """Polar (Nyquist) plot of the 1X phasors: radius um 0-peak, angle = phase lag (deg),
     drawn clockwise from the top like a vibration analyser's polar plot."""
-    tables = list(tables) if isinstance(tables, (list, tuple)) else [tables]
-    labels = list(labels or ([""] if len(tables) == 1 else
-                             [f"run {i + 1}" for i in range(len(tables))]))
-    first = tables[0]
-    if probes is None:
-        xs = [p for p, loc in zip(first.probes, first.locations) if loc and loc[1] == "x"]
-        probes = xs or list(first.probes)
+    tables, labels, probes = _tables_labels_probes(tables, labels, probes)
     import matplotlib
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
