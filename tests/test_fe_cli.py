@@ -74,3 +74,12 @@ def test_disc_inertia_from_dimensions():
     assert d.polar_inertia == pytest.approx(0.350 * (od**2 + bore**2) / 8)
     t = 0.350 / (7850 * np.pi / 4 * (od**2 - bore**2))
     assert d.diametral_inertia == pytest.approx(d.polar_inertia / 2 + 0.350 * t**2 / 12)
+
+
+def test_blas_threads_option(capsys):
+    assert main(["--blas-threads", "2", "modal", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["modes"]
+    with pytest.raises(SystemExit) as info:
+        main(["--blas-threads", "0", "modal"])
+    assert info.value.code == 2
+    assert "expected a whole number >= 1" in capsys.readouterr().err

@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rotorbal",
         description="Flexible-rotor FE model, FMU harness and modal balancing.",
     )
+    parser.add_argument("--blas-threads", type=int, default=1, metavar="N",
+                        help="BLAS threads for the numerics (default 1: the matrices are "
+                             "small, and extra BLAS threads only contend for the cores)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
@@ -47,8 +50,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.blas_threads < 1:
+        parser.error(f"--blas-threads: expected a whole number >= 1, got {args.blas_threads}")
+    from threadpoolctl import threadpool_limits
     try:
-        return int(args.func(args) or 0)
+        with threadpool_limits(limits=args.blas_threads, user_api="blas"):
+            return int(args.func(args) or 0)
     except (RotorError, RotorbalError) as exc:
         print(f"rotorbal {args.command}: error: {exc}", file=sys.stderr)
         return 2
