@@ -19,8 +19,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +26,7 @@ import numpy as np
 from rotorfe.phasor import from_amp_lag, to_amp_lag
 
 from .exceptions import PhasorFileError
+from .atomic import write_text_atomic
 
 COLUMNS = ("node", "direction", "speed_hz", "amplitude_um", "phase_deg")
 DIRECTIONS = ("x", "y")
@@ -192,7 +191,7 @@ class PhasorSet:
         """CSV text of the set; also written to ``path`` if given (see module docstring)."""
         text = _csv_text(self)
         if path is not None:
-            _atomic_write(Path(path), text)
+            write_text_atomic(Path(path), text)
         return text
 
 
@@ -239,19 +238,6 @@ def _csv_text(pset: PhasorSet) -> str:
     return buf.getvalue()
 
 
-def _atomic_write(path: Path, text: str):
-    """Write ``text`` to ``path`` through a temporary file: nothing half-written."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def write_phasor_csv(path, rows) -> Path:
@@ -275,7 +261,7 @@ def write_phasor_csv(path, rows) -> Path:
     """
     pset = rows if isinstance(rows, PhasorSet) else PhasorSet.from_readings(rows, str(path))
     path = Path(path)
-    _atomic_write(path, _csv_text(pset))
+    write_text_atomic(path, _csv_text(pset))
     return path
 
 

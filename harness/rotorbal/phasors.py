@@ -19,15 +19,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import re
-import tempfile
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from rotorbal.atomic import write_text_atomic
 from rotorbal.exceptions import KeyphasorError, KeyphasorWarning, PhasorError, PhasorWarning
 from rotorbal.signals import (
     INTERPOLATIONS,
@@ -194,7 +192,7 @@ class PhasorTable:
         """
         cols, rows = self._rows()
         text = ",".join(cols) + "\n" + "".join(",".join(r) + "\n" for r in rows)
-        _atomic_write(path, text)
+        write_text_atomic(path, text)
 
     def to_phasor_set(self):
         """The phasors as the solver's measured-phasor set.
@@ -263,23 +261,10 @@ class PhasorTable:
             }
         text = json.dumps(doc, indent=1)
         if path is not None:
-            _atomic_write(path, text + "\n")
+            write_text_atomic(path, text + "\n")
         return text
 
 
-def _atomic_write(path, text):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 # ----------------------------------------------------------------------------- probes

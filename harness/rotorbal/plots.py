@@ -5,11 +5,10 @@ Every axis label carries its unit.  Functions return the Axes they drew on.
 
 from __future__ import annotations
 
-import os
-import tempfile
 
 import numpy as np
 
+from rotorbal.atomic import atomic_path
 
 def _axes(ax=None, figsize=(7, 4.5)):
     import matplotlib
@@ -23,17 +22,10 @@ def _axes(ax=None, figsize=(7, 4.5)):
 def save_figure(fig, path, dpi: int = 120) -> None:
     """Write a figure atomically (temporary file, then rename) and close it."""
     import matplotlib.pyplot as plt
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=directory)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi)
-        os.replace(tmp, path)
+        with atomic_path(path, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=dpi)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         plt.close(fig)
 
 

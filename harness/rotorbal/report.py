@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from rotorfe.phasor import to_amp_lag
+from rotorbal.atomic import write_text_atomic
 
 UM = 1e-6
 
@@ -106,18 +107,7 @@ def _finite(obj):
 
 def write_text(path, text: str) -> None:
     """Write a text file atomically (temporary file, then rename)."""
-    _atomic_write(Path(path), text)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_text_atomic(path, text)
 
 
 def _poly(c) -> str:
@@ -160,7 +150,7 @@ def markdown(result, doc: dict, plots: dict) -> str:
               f"Y(z) = {_poly(np.trim_zeros(np.array(py), 'b'))} m; bow X_b(z) = "
               f"{_poly(np.trim_zeros(np.array(bx), 'b'))} m, Y_b(z) = "
               f"{_poly(np.trim_zeros(np.array(by), 'b'))} m (z in m from node 1)."
-              + (f"  Point unbalances: " + ", ".join(
+              + ("  Point unbalances: " + ", ".join(
                   f"node {result.planted[f'unbalance{k}_node']} "
                   f"{result.planted.get(f'unbalance{k}_mass_radius', 0.0) * 1e6:.4g} g mm at "
                   f"{math.degrees(result.planted.get(f'unbalance{k}_angle', 0.0)) % 360:.1f} deg"
@@ -319,9 +309,9 @@ def write_report(result, out_dir) -> dict:
         written = plots.balance_plots(result, tmp)
         doc = result_dict(result)
         doc["plots"] = {k: os.path.basename(v) for k, v in written.items()}
-        _atomic_write(tmp / "report.json", json.dumps(doc, indent=1) + "\n")
+        write_text_atomic(tmp / "report.json", json.dumps(doc, indent=1) + "\n")
         result.to_csv(tmp / "dwell_phasors.csv")
-        _atomic_write(tmp / "report.md", markdown(result, doc, doc["plots"]))
+        write_text_atomic(tmp / "report.md", markdown(result, doc, doc["plots"]))
         out.mkdir(parents=True, exist_ok=True)
         for f in sorted(tmp.iterdir()):
             os.replace(f, out / f.name)

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rotorbal.atomic import atomic_path, write_text_atomic
 from rotorbal.exceptions import (DataFileError, FMUVariableError, ModelMismatchError,
                                  ProfileError, SimulationError)
 
@@ -120,7 +121,7 @@ class SpeedProfile:
         reads)."""
         text = "time_s,speed_hz\n" + "".join(f"{t:.10g},{s:.10g}\n"
                                              for t, s in zip(self.time_s, self.speed_hz))
-        _atomic_write_text(Path(path), text)
+        write_text_atomic(Path(path), text)
 
 
 def _check_speed(value, name):
@@ -548,7 +549,7 @@ class RunupResult:
                                 self.keyphasor_time_s]
                                + [self.probes[c] / UM for c in self.probes])
         lines = [",".join(cols)] + [",".join(f"{v:.9g}" for v in row) for row in data]
-        _atomic_write_text(Path(path), "\n".join(lines) + "\n")
+        write_text_atomic(Path(path), "\n".join(lines) + "\n")
 
     def to_npz(self, path) -> None:
         """Time series (SI) and metadata (JSON string ``metadata``) as a compressed .npz."""
@@ -558,20 +559,14 @@ class RunupResult:
         arrays.update({f"{c}_m": v for c, v in self.probes.items()})
         arrays.update({f"extra_{k}": v for k, v in self.extra.items()})
         arrays["metadata"] = np.array(json.dumps(self.metadata))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".npz")
-        os.close(fd)
-        try:
+        with atomic_path(path, suffix=".npz") as tmp:
             np.savez_compressed(tmp, **arrays)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
 
     def to_json(self, path=None) -> str:
         """Metadata as JSON (written to ``path`` if given)."""
         text = json.dumps(self.metadata, indent=1)
         if path is not None:
-            _atomic_write_text(Path(path), text + "\n")
+            write_text_atomic(Path(path), text + "\n")
         return text
 
     def plot(self, ax=None, **kwargs):
@@ -797,13 +792,3 @@ def _apply(slave, info, vr, values):
             slave.setString([vr[name]], [v])
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)

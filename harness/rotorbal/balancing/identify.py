@@ -40,7 +40,7 @@ from rotorbal.phasor_io import COLUMNS, MeasuredPhasor, PhasorSet
 
 from . import lstsq
 from .basis import UnknownBasis, bearing_line
-from .measurements import SpeedRows, check_same_probes, speed_rows
+from .measurements import check_same_probes, speed_rows
 
 METHODS = ("subtract", "joint")
 DEFAULT_CONDITION_THRESHOLD = 1e4
@@ -199,8 +199,8 @@ class Identification:
         """JSON text (see :meth:`to_dict`); also written to ``path`` if given."""
         text = json.dumps(_finite(self.to_dict()), indent=2)
         if path is not None:
-            from rotorbal.phasor_io import _atomic_write
-            _atomic_write(path, text + "\n")
+            from rotorbal.atomic import write_text_atomic
+            write_text_atomic(path, text + "\n")
         return text
 
     def to_csv(self) -> str:

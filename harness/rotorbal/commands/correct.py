@@ -8,7 +8,7 @@ from pathlib import Path
 
 from rotorbal.balancing import Identification, optimal_correction, paper_correction
 from rotorbal.exceptions import CorrectionError, IdentificationError
-from rotorbal.phasor_io import _atomic_write
+from rotorbal.atomic import write_text_atomic
 
 from ._common import add_model_argument, load_system
 
@@ -117,7 +117,7 @@ def run(args) -> int:
                                             slow_roll_amplitude=sr,
                                             limits=[_limit(t) for t in args.limit])
     if args.csv:
-        _atomic_write(args.csv, predictions_csv(out))
+        write_text_atomic(args.csv, predictions_csv(out))
     if args.json:
         if len(out) == 1:
             print(next(iter(out.values())).to_json())

@@ -10,7 +10,8 @@ from rotorbal.balancing import identify, quantify
 from rotorbal.balancing.identify import DEFAULT_CONDITION_THRESHOLD, METHODS, WEIGHTINGS
 from rotorbal.balancing.measurements import SINGLE_PROBE_OPTIONS
 from rotorbal.exceptions import IllConditionedWarning
-from rotorbal.phasor_io import _atomic_write, read_phasor_csv
+from rotorbal.atomic import write_text_atomic
+from rotorbal.phasor_io import read_phasor_csv
 
 from ._common import add_model_argument, load_system
 
@@ -74,7 +75,7 @@ def run(args) -> int:
         ident.to_json(args.out)
     if args.curves:
         q = quantify(ident.x_coeffs, ident.y_coeffs, length=ident.length)
-        _atomic_write(args.curves, q.to_csv())
+        write_text_atomic(args.curves, q.to_csv())
     if args.json:
         print(ident.to_json())
         return 0

@@ -19,8 +19,8 @@ def register(sub) -> None:
 def run(args) -> int:
     rep = reproduce_paper(load_system(paper.MODEL))
     if args.csv:
-        from rotorbal.phasor_io import _atomic_write
-        _atomic_write(args.csv, rep.to_csv())
+        from rotorbal.atomic import write_text_atomic
+        write_text_atomic(args.csv, rep.to_csv())
     if args.json:
         print(rep.to_json())
         return 0
