@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-import shutil
-import tempfile
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.simulation import instantiate_fmu
 
+from rotorbal.runup import extracted_fmu
 from rotorfe import Excitation, PointUnbalance
 
 TWO_PI = 2 * math.pi
@@ -40,10 +39,9 @@ class Fmu:
     def __init__(self, path, *, params=None, speed=0.0, name="rb", unzipdir=None,
                  initialise=True):
         self.messages: list[tuple[int, str]] = []
-        self._own_dir = unzipdir is None
-        self.unzipdir = unzipdir or tempfile.mkdtemp(prefix="rb_test_")
-        if self._own_dir:
-            extract(str(path), self.unzipdir)
+        # One extraction per FMU file and process (see rotorbal.runup.extracted_fmu): many
+        # extracted copies of the binary in one process can abort it at exit.
+        self.unzipdir = str(unzipdir or extracted_fmu(path))
         self.md = read_model_description(self.unzipdir)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
@@ -108,8 +106,6 @@ class Fmu:
         except FMICallException:
             pass
         self.slave.freeInstance()
-        if self._own_dir:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
     def __enter__(self):
         return self

@@ -199,3 +199,38 @@ def test_model_given_as_a_toml_path(fmu, tmp_path):
                   start_values={"ecc_x_0": 1e-5}, progress=False)
     assert r.metadata["model"] == str(f)
     assert np.max(np.abs(r.probe(7, "x"))) > 0
+
+
+def test_many_instances_in_one_process_exit_cleanly(fmu, tmp_path):
+    # 40 instances one after the other in one process.  With a fresh extraction each (40
+    # copies of the binary loaded) such a process aborted at exit in 2 of 5 tries ("corrupted
+    # double-linked list" in glibc's thread-stack teardown); one extraction per FMU file
+    # (rotorbal.runup.extracted_fmu, used by run_runup) loads the libraries once.
+    import subprocess
+    import sys
+    script = tmp_path / "many.py"
+    script.write_text(
+        "from fmpy import read_model_description\n"
+        "from fmpy.fmi2 import FMU2Slave\n"
+        "from rotorbal.runup import extracted_fmu\n"
+        f"fmu = {str(fmu)!r}\n"
+        "md = read_model_description(fmu)\n"
+        "speed = next(v.valueReference for v in md.modelVariables if v.name == 'speed')\n"
+        "folders = set()\n"
+        "for k in range(40):\n"
+        "    d = extracted_fmu(fmu)\n"
+        "    folders.add(d)\n"
+        "    s = FMU2Slave(guid=md.guid, unzipDirectory=str(d), instanceName=f'i{k}',\n"
+        "                  modelIdentifier=md.coSimulation.modelIdentifier)\n"
+        "    s.instantiate(); s.setupExperiment(startTime=0.0)\n"
+        "    s.enterInitializationMode(); s.exitInitializationMode()\n"
+        "    for i in range(20):\n"
+        "        s.setReal([speed], [300.0]); s.doStep(i * 1e-3, 1e-3)\n"
+        "    s.terminate(); s.freeInstance()\n"
+        "assert len(folders) == 1, folders\n"
+        "print('done')\n")
+    for _ in range(3):
+        r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+        assert r.stdout.strip() == "done"

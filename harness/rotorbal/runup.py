@@ -602,6 +602,34 @@ class _Progress:
             self.stream.flush()
 
 
+_EXTRACTED: dict[tuple, Path] = {}
+
+
+def extracted_fmu(path) -> Path:
+    """Folder holding the unzipped FMU at ``path``, extracted once per process and file.
+
+    Every extraction is a separate copy of the FMU's shared libraries.  A process that loads
+    dozens of copies of a pythonfmu binary can abort at exit (measured here: 2 of 5 runs of 40
+    run-ups, "corrupted double-linked list" in glibc's thread-stack teardown when OpenBLAS
+    joins its threads; 0 of 8 with one extraction reused).  Reusing one extraction per FMU
+    file (keyed by path, modification time and size) loads the libraries once.  The folder is
+    removed at interpreter exit.
+    """
+    import atexit
+
+    from fmpy import extract
+    p = Path(path).resolve()
+    st = p.stat()
+    key = (str(p), st.st_mtime_ns, st.st_size)
+    folder = _EXTRACTED.get(key)
+    if folder is None or not folder.is_dir():
+        folder = Path(tempfile.mkdtemp(prefix="rotorbal_fmu_"))
+        extract(str(p), str(folder))
+        _EXTRACTED[key] = folder
+        atexit.register(shutil.rmtree, folder, True)
+    return folder
+
+
 def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_values=None,
               model=None, progress=None, stop_on_wall_s=None) -> RunupResult:
     """Run the FMU along a speed profile and record its probes.
@@ -638,7 +666,6 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
     ModelMismatchError
         The model's probes or bearings do not match the FMU's variables.
     """
-    from fmpy import extract
     from fmpy.fmi1 import FMICallException
     from fmpy.simulation import instantiate_fmu
     from rotorfe import load_model
@@ -686,14 +713,13 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
         if status >= 2:  # discard, error, fatal
             messages.append(text)
 
-    unzipdir = tempfile.mkdtemp(prefix="rotorbal_fmu_")
     slave = None
     step = 0
     t = 0.0
     phase = "init"
     wall0 = _time.perf_counter()
     try:
-        extract(info.path, unzipdir)
+        unzipdir = extracted_fmu(info.path)
         from fmpy import read_model_description
         md = read_model_description(unzipdir, validate=False)
         vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -737,7 +763,6 @@ def run_runup(fmu, *, profile: SpeedProfile, output_interval: float, start_value
                 slave.freeInstance()
             except Exception:  # noqa: BLE001 - best effort after a failure
                 pass
-        shutil.rmtree(unzipdir, ignore_errors=True)
     wall = _time.perf_counter() - wall0
 
     cols = {n: rec[:, i] for i, n in enumerate(out_vars)}

@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+
+from rotorbal.runup import extracted_fmu
 
 DEFAULT_FMU = Path("dist") / "RotorBearing.fmu"
 TWO_PI = 2.0 * math.pi
@@ -113,43 +113,38 @@ def _runup_speeds():
 
 
 def _runup(fmu) -> dict:
-    from fmpy import extract
-    d = tempfile.mkdtemp(prefix="rotorbal_bench_fmu_")
-    try:
-        extract(str(fmu), d)
-        speeds = _runup_speeds()
-        t0 = time.perf_counter()
-        lean = _Lean(fmu, d)
-        lean.start(speeds[0])
-        lean.t, lean.n = 0.0, 0
-        t_init = time.perf_counter() - t0
-        out = np.empty((len(speeds), lean.n_real + lean.n_int))
-        c0 = time.process_time()
-        t0 = time.perf_counter()
-        lean.steps(speeds, out)
-        wall = time.perf_counter() - t0
-        cpu = time.process_time() - c0
-        # doStep alone (each call timed), continuing as a run-down
-        s, c = lean.slave, lean.slave.component
-        n_do = 5000
-        t = lean.t
-        do_s = 0.0
-        clock = time.perf_counter
-        for i, w in enumerate(speeds[::-1][:n_do]):
-            lean.sval[0] = w
-            s.fmi2SetReal(c, lean.svr, 1, lean.sval)
-            a = clock()
-            s.fmi2DoStep(c, t + i * STEP_S, STEP_S, 1)
-            do_s += clock() - a
-        do_us = do_s / n_do * 1e6
-        lean.close()
-        return {"fmu_runup_sim_s_per_wall_s": RUNUP_S / wall,
-                "fmu_runup_sim_s_per_cpu_s": RUNUP_S / cpu,
-                "fmu_comm_step_us": wall / len(speeds) * 1e6,
-                "fmu_dostep_us": do_us,
-                "fmu_instantiate_init_s": t_init}
-    finally:
-        shutil.rmtree(d, ignore_errors=True)
+    d = str(extracted_fmu(fmu))
+    speeds = _runup_speeds()
+    t0 = time.perf_counter()
+    lean = _Lean(fmu, d)
+    lean.start(speeds[0])
+    lean.t, lean.n = 0.0, 0
+    t_init = time.perf_counter() - t0
+    out = np.empty((len(speeds), lean.n_real + lean.n_int))
+    c0 = time.process_time()
+    t0 = time.perf_counter()
+    lean.steps(speeds, out)
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    # doStep alone (each call timed), continuing as a run-down
+    s, c = lean.slave, lean.slave.component
+    n_do = 5000
+    t = lean.t
+    do_s = 0.0
+    clock = time.perf_counter
+    for i, w in enumerate(speeds[::-1][:n_do]):
+        lean.sval[0] = w
+        s.fmi2SetReal(c, lean.svr, 1, lean.sval)
+        a = clock()
+        s.fmi2DoStep(c, t + i * STEP_S, STEP_S, 1)
+        do_s += clock() - a
+    do_us = do_s / n_do * 1e6
+    lean.close()
+    return {"fmu_runup_sim_s_per_wall_s": RUNUP_S / wall,
+            "fmu_runup_sim_s_per_cpu_s": RUNUP_S / cpu,
+            "fmu_comm_step_us": wall / len(speeds) * 1e6,
+            "fmu_dostep_us": do_us,
+            "fmu_instantiate_init_s": t_init}
 
 
 def _simulate_fmu(fmu) -> dict:
@@ -159,41 +154,36 @@ def _simulate_fmu(fmu) -> dict:
                    dtype=[("time", float), ("speed", float)]
                    + [(f"bearing{k}_f{a}", float) for k in (1, 2) for a in "xy"])
     t0 = time.perf_counter()
-    simulate_fmu(str(fmu), stop_time=RUNUP_S, output_interval=STEP_S, input=sig,
+    simulate_fmu(str(extracted_fmu(fmu)), stop_time=RUNUP_S, output_interval=STEP_S, input=sig,
                  start_values=dict(PLANTED))
     wall = time.perf_counter() - t0
     return {"fmu_simulate_fmu_sim_s_per_wall_s": RUNUP_S / wall}
 
 
 def _memory(fmu, minutes: float = 10.0) -> dict:
-    from fmpy import extract
-    d = tempfile.mkdtemp(prefix="rotorbal_bench_fmu_")
-    try:
-        extract(str(fmu), d)
-        up = _runup_speeds()
-        cycle = up + up[::-1]                       # 70 s: up and down
-        n_total = int(round(minutes * 60.0 / STEP_S))
-        lean = _Lean(fmu, d)
-        lean.start(cycle[0])
-        lean.t, lean.n = 0.0, 0
-        out = np.empty((1000, lean.n_real + lean.n_int))
-        chunk = int(round(10.0 / STEP_S))           # sample memory every 10 s simulated
-        rss = []
-        t0 = time.perf_counter()
-        while lean.n < n_total:
-            k = lean.n % len(cycle)
-            part = cycle[k:k + chunk]
-            lean.steps(part, out)
-            rss.append((lean.n * STEP_S, _rss_mb()))
-        wall = time.perf_counter() - t0
-        lean.close()
-        after_1min = next(m for t, m in rss if t >= 60.0)
-        return {"fmu_rss_after_1min_mb": after_1min, "fmu_rss_after_10min_mb": rss[-1][1],
-                "fmu_rss_growth_1_to_10min_mb": rss[-1][1] - after_1min,
-                "fmu_rss_peak_mb": max(m for _, m in rss),
-                "fmu_10min_sim_s_per_wall_s": n_total * STEP_S / wall}
-    finally:
-        shutil.rmtree(d, ignore_errors=True)
+    d = str(extracted_fmu(fmu))
+    up = _runup_speeds()
+    cycle = up + up[::-1]                       # 70 s: up and down
+    n_total = int(round(minutes * 60.0 / STEP_S))
+    lean = _Lean(fmu, d)
+    lean.start(cycle[0])
+    lean.t, lean.n = 0.0, 0
+    out = np.empty((1000, lean.n_real + lean.n_int))
+    chunk = int(round(10.0 / STEP_S))           # sample memory every 10 s simulated
+    rss = []
+    t0 = time.perf_counter()
+    while lean.n < n_total:
+        k = lean.n % len(cycle)
+        part = cycle[k:k + chunk]
+        lean.steps(part, out)
+        rss.append((lean.n * STEP_S, _rss_mb()))
+    wall = time.perf_counter() - t0
+    lean.close()
+    after_1min = next(m for t, m in rss if t >= 60.0)
+    return {"fmu_rss_after_1min_mb": after_1min, "fmu_rss_after_10min_mb": rss[-1][1],
+            "fmu_rss_growth_1_to_10min_mb": rss[-1][1] - after_1min,
+            "fmu_rss_peak_mb": max(m for _, m in rss),
+            "fmu_10min_sim_s_per_wall_s": n_total * STEP_S / wall}
 
 
 def benchmarks():
