@@ -99,18 +99,9 @@ def plot_bode(tables, probes=None, *, labels=None, title: str | None = None, pat
     """
     tables, labels, probes = _tables_labels_probes(tables, labels, probes)
     fig, (a1, a2) = _fig(2, 1, figsize=(9, 7), sharex=True)
-    colors = [f"C{i}" for i in range(10)]
-    styles = ["-", "--", ":", "-."]
-    for ti, (tab, lab) in enumerate(zip(tables, labels)):
-        order = np.argsort(tab.speed_hz, kind="stable")
-        for pi, p in enumerate(probes):
-            if p not in tab.probes:
-                continue
-            i = tab.index(p)
-            a1.plot(tab.speed_hz[order], tab.amplitude[i][order] / 1e-6, styles[ti % 4],
-                    color=colors[pi % 10], lw=1.0, label=f"{p} {lab}".strip())
-            a2.plot(*_break_wraps(tab.speed_hz[order], tab.phase_deg[i][order]),
-                    styles[ti % 4], color=colors[pi % 10], lw=0.8)
+    for style, color, label, speed, amp, phase in _curves(tables, labels, probes):
+        a1.plot(speed, amp / 1e-6, style, color=color, lw=1.0, label=label)
+        a2.plot(*_break_wraps(speed, phase), style, color=color, lw=0.8)
     a1.set_ylabel("1X amplitude (um 0-peak)")
     a2.set_ylabel("phase lag (deg)")
     a2.set_ylim(0, 360)
@@ -139,6 +130,20 @@ def _tables_labels_probes(tables, labels, probes):
     return tables, labels, probes
 
 
+def _curves(tables, labels, probes):
+    """Per table and probe, sorted by speed: (line style, colour, legend label, speed (Hz),
+    amplitude (m), phase lag (deg)); style follows the table, colour the probe."""
+    styles = ["-", "--", ":", "-."]
+    for ti, (tab, lab) in enumerate(zip(tables, labels)):
+        order = np.argsort(tab.speed_hz, kind="stable")
+        for pi, p in enumerate(probes):
+            if p not in tab.probes:
+                continue
+            i = tab.index(p)
+            yield (styles[ti % 4], f"C{pi % 10}", f"{p} {lab}".strip(), tab.speed_hz[order],
+                   tab.amplitude[i][order], tab.phase_deg[i][order])
+
+
 def _break_wraps(x, phase_deg):
     """Insert NaN where a 0..360 phase wraps, so the line is not drawn across the plot."""
     x = np.asarray(x, float)
@@ -158,15 +163,8 @@ def plot_polar(tables, probes=None, *, labels=None, title: str | None = None, pa
     ax = fig.add_subplot(projection="polar")
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)
-    styles = ["-", "--", ":", "-."]
-    for ti, (tab, lab) in enumerate(zip(tables, labels)):
-        order = np.argsort(tab.speed_hz, kind="stable")
-        for pi, p in enumerate(probes):
-            if p not in tab.probes:
-                continue
-            i = tab.index(p)
-            ax.plot(np.deg2rad(tab.phase_deg[i][order]), tab.amplitude[i][order] / 1e-6,
-                    styles[ti % 4], color=f"C{pi % 10}", lw=0.9, label=f"{p} {lab}".strip())
+    for style, color, label, _, amp, phase in _curves(tables, labels, probes):
+        ax.plot(np.deg2rad(phase), amp / 1e-6, style, color=color, lw=0.9, label=label)
     head = (title + "\n") if title else ""
     ax.set_title(head + "1X polar: radius um 0-peak, angle = phase lag (deg)", fontsize=9)
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.1, -0.12), ncol=len(tables))
