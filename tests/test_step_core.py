@@ -108,6 +108,26 @@ def test_library_rejects_a_file_that_is_not_a_model(tmp_path, library):
 
 
 # ------------------------------------------------------------------ steady state
+def test_steady_state_anywhere_between_table_points_is_the_harmonic_solution(system, model_file,
+                                                                           library):
+    """The speed tables are adaptive (coarse far from resonances, fine near them): 60 speeds
+    drawn at random over 5..200 Hz land anywhere within the table intervals."""
+    speeds = np.sort(np.random.default_rng(20261218).uniform(5.0, 200.0, 60)) * TWO_PI
+    fv = forcing_vectors(system, EXC)
+    qs = harmonic_response(system, speeds, fv)
+    dofs = probe_dofs(system)
+    h = 1e-3
+    t = np.arange(0.0, 0.005 + 1e-12, h)
+    worst = 0.0
+    for w, q in zip(speeds, qs):
+        out = run(make_step(model_file, library), t, np.full(t.size, w))
+        expected = np.real(q[dofs][None, :] * np.exp(1j * w * t)[:, None])
+        for p in range(0, len(dofs), 2):   # each probe relative to its own amplitude
+            err = np.max(np.abs(out[:, p:p + 2] - expected[:, p:p + 2])) / np.max(np.abs(q[dofs[p:p + 2]]))
+            worst = max(worst, err)
+    assert worst < 1e-5, worst
+
+
 @pytest.mark.parametrize("speed_hz", [20.0, 100.3, 161.4, 167.3, 199.9, -100.7])
 def test_steady_state_is_the_harmonic_solution(system, model_file, library, speed_hz):
     w = TWO_PI * speed_hz

@@ -28,6 +28,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree as ET
 
 from rotorfe import interface as rif
+from step import OPT_FLAGS
 
 from .model_description import INPUT_RECONSTRUCTION, _fmt
 from .record import MODEL_FILE, FMUBuildError, prepare, record_json
@@ -330,7 +331,7 @@ def compile_binary(plan, fmi_version: int, platform: str, table_c: Path, out: Pa
     _, _, flags = PLATFORMS[platform]
     glue = [FMI_DIR / f"fmi{fmi_version}_glue.c", FMI_DIR / f"fmi{fmi_version}_states.c",
             FMI_DIR / "fmu_core.c"]
-    cmd = [cc, "-std=c99", "-O2", "-shared", "-Wall", *flags, f"-I{fmi_headers()}",
+    cmd = [cc, "-std=c99", *OPT_FLAGS, "-shared", "-Wall", *flags, f"-I{fmi_headers()}",
            f"-I{FMI_DIR}", f"-I{STEP_DIR}", f"-I{PEDESTAL_DIR}", "-o", str(out),
            *map(str, glue + list(plan.sources)), str(table_c)]
     if platform == "linux64":

@@ -7,7 +7,9 @@
  *   X0(W): full-model synchronous response at the current speed,
  *     D(W) X0 = W^2 Fu + K_shaft B (bow),  D = K - W^2 M + i W (C + W G),
  *     tabulated lazily on a speed grid with exact speed derivatives X0_W, X0_WW, X0_WWW
- *     (band LU of D per grid point), cubic Hermite between grid points;
+ *     (band LU of D per grid point), cubic Hermite between grid points; the grid is adaptive
+ *     (per cell of 32 export spacings, the coarsest power-of-two spacing whose midpoint
+ *     check against the exact entry passes, see X_TOLS);
  *   S = K^-1 B: exact static response to the bearing forces F = u + K_b x_b + C_b v_b;
  *   y: the transient in the undamped non-rotating modes Phi below the cutoff.
  * The moving steady state leaves the modal load Re(e^{i th} (-a Q1(W) - a^2 Phi^T M X0_WW))
@@ -38,6 +40,11 @@ typedef double complex cplx;
 #define ERRLEN 320
 #define STATE_MAGIC 0x52535354u /* "RSST" */
 #define WINDOW_SPACINGS 80.0   /* half-width of a window about an unresolved critical (table spacings) */
+/* Speed tables: cells of 2^X_LMAX fine spacings (export's speed_step); per cell the coarsest
+ * spacing 2^L (L < X_LMAX) whose Hermite interpolation, checked against the exact entry at
+ * the midpoints of spacing 2^(L+1), stays within a tolerance (X_TOLS) of the largest entry
+ * of each block. */
+#define X_LMAX 5
 
 /* ------------------------------------------------------------------ model */
 struct rs_model {
@@ -327,6 +334,8 @@ struct rs_instance {
     double *wk;                   /* r balancing scales */
     int J, Je;                    /* grid half sizes */
     cplx **X;                     /* per grid point: see x_entry_size */
+    signed char *Xlev;            /* per cell of 2^X_LMAX grid points: spacing level, -1 unknown */
+    int ncell;
     cplx *wRc;                    /* 2 r^2 + 6 r complex work */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
@@ -335,7 +344,9 @@ struct rs_instance {
     double *wsd, *wsf;            /* advance() scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
     int *Kpiv;
-    double *wCt;                  /* Cr + W Gr at the step's mid speed */
+    double *wCt;                  /* (Cr + W Gr)^T at the step's mid speed */
+    double *CrT, *GrT;            /* Cr, Gr transposed (r x r) */
+    double *wRs;                  /* the step's reduced resolvent, split (2 r^2) */
     cplx *wq;                     /* window split: Rf Fu, Rf Ksh B rows (nrow each), Phi^T Fu,
                                      Phi^T Ksh B (r each); Rf = K^-1 - Phi Kr^-1 Phi^T */
     cplx *wsc;
@@ -371,6 +382,8 @@ static void free_tables(rs_instance *in) {
         free(in->X);
         in->X = NULL;
     }
+    free(in->Xlev);
+    in->Xlev = NULL;
     for (int s = 0; s < N_HSLOTS; ++s) {
         if (in->hs[s].E) {
             for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
@@ -392,7 +405,8 @@ static void free_derived(rs_instance *in) {
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wq); in->wq = NULL;
     free(in->KLU); in->KLU = NULL; free(in->Kpiv); in->Kpiv = NULL;
-    free(in->wCt); in->wCt = NULL; free(in->wx); free(in->wy); free(in->piv);
+    free(in->wCt); in->wCt = NULL; free(in->CrT); free(in->GrT); free(in->wRs);
+    in->CrT = in->GrT = in->wRs = NULL; free(in->wx); free(in->wy); free(in->piv);
     free(in->wA); free(in->wB); free(in->wC); free(in->wE); free(in->wF); free(in->wG);
     in->od = NULL; in->Kb = in->Cb = NULL; in->Fu = in->Bw = NULL; in->Kt = in->Ct = NULL;
     in->Kr = in->Cr = in->Gr = in->Srow = in->PCS = in->PGS = in->Krinv = in->wk = NULL;
@@ -608,6 +622,7 @@ static int expm(double *a, int n, double *out, double *w1, double *w2, double *w
  * Q1 = Phi^T (i Fu + i M X0 + (2 i W M + C + W G) X0_W + Ka X0) and Q1_W (2 x r), then the
  * reduced resolvent R = (Kr - W^2 + i W (Cr + W Gr))^-1 and its speed derivative (2 x r x r). */
 static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R);
+static void to_split(const cplx *A, int r, double *out);
 
 /* out[o] = (Rf x) at the output dofs, Rf = K^-1 - Phi Kr^-1 Phi^T (the static high-mode part);
  * x is overwritten.  g, y: r complex work. */
@@ -635,7 +650,7 @@ static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
 
 static size_t x_entry_size(const rs_instance *in) {
     size_t r = (size_t)in->m->r;
-    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 2 * (size_t)in->nod;
+    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod;
 }
 
 static int build_X(rs_instance *in, double W, cplx *rows) {
@@ -737,8 +752,18 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
         for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
         q1w[k] = s;
     }
+    {   /* speed derivatives of the high-mode rows: Rf g_W (g_W the Q1_W vector above) and
+         * Rf M X0_WWW, for their Hermite interpolation */
+        cplx *hiw = rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r + 2 * (size_t)in->nod;
+        cplx *x = in->wx, *gw = in->wy, *yw = in->wy + r;
+        memcpy(x, g, (size_t)nd * sizeof(cplx));
+        rf_rows(in, x, hiw, gw, yw);
+        for (int i = 0; i < nd; ++i) x[i] = 0;
+        bmv(m->M, nd, kl, 1.0, x0www, x);
+        rf_rows(in, x, hiw + in->nod, gw, yw);
+    }
     /* reduced resolvent and its derivative R_W = -R Dr_W R, Dr_W = -2 W I + i (Cr + 2 W Gr) */
-    cplx *R = q1w + r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
+    cplx *R = in->wRc + 2 * (size_t)r * r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
     if (reduced_resolvent(in, W, W, R) != RS_OK) return RS_ERROR;
     /* T = Dr_W R ; RW = -R T */
     for (int a = 0; a < r; ++a)
@@ -757,6 +782,9 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
             for (int b = 0; b < r; ++b) s -= R[a * r + b] * T[b * r + c];
             RW[a * r + c] = s;
         }
+    double *dst = (double *)(q1w + r);
+    to_split(R, r, dst);
+    to_split(RW, r, dst + 2 * (size_t)r * r);
     return RS_OK;
 }
 
@@ -770,26 +798,92 @@ static const cplx *X_at(rs_instance *in, int j) {
     return in->X[j];
 }
 
-/* Grid interval of speed W: entries A, B at its ends and the fraction u. */
-static int X_interval(rs_instance *in, double W, const cplx **A, const cplx **B, double *u) {
+/* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
+ * exact entry at jm, relative to the block's largest entry there; blocks as x_entry_size:
+ * X0, X0_W, X0_WW rows (Hermite with the next derivative), Q1 (with Q1_W), R (with R_W), the
+ * high-mode rows (linear). */
+/* Tolerances of the midpoint check per block (the error at the spacing kept is about a
+ * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
+ * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
+ * of the quasi-static sweep correction). */
+static const double X_TOLS[6] = {1e-6, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3};
+
+static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *worst) {
+    const cplx *A = X_at(in, ja), *B = A ? X_at(in, jb) : NULL, *C = B ? X_at(in, jm) : NULL;
+    if (!C) return RS_ERROR;
+    size_t nrow = (size_t)in->nrow, r = (size_t)in->m->r, nod = (size_t)in->nod;
+    /* Hermite at u = 1/2: (f_A + f_B) / 2 + dw (f'_A - f'_B) / 8 */
+    size_t off[6] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, 4 * nrow + 2 * r + 2 * r * r};
+    size_t len[6] = {nrow, nrow, nrow, r, r * r, 2 * nod};
+    size_t der[6] = {nrow, nrow, nrow, r, r * r, 2 * nod};
+    double w = 0;
+    for (int b = 0; b < 6; ++b) {
+        double big = 0, dev = 0;
+        size_t o = off[b];
+        for (size_t k = 0; k < len[b]; ++k) {
+            cplx f = 0.5 * (A[o + k] + B[o + k]) + 0.125 * dw * (A[o + der[b] + k] - B[o + der[b] + k]);
+            double e = cabs(f - C[o + k]), c = cabs(C[o + k]);
+            if (e > dev) dev = e;
+            if (c > big) big = c;
+        }
+        /* in units of the block's tolerance */
+        if (big > 0 && dev / big / X_TOLS[b] > w) w = dev / big / X_TOLS[b];
+    }
+    *worst = w;
+    return RS_OK;
+}
+
+/* Spacing level of cell c (grid points c 2^X_LMAX .. (c + 1) 2^X_LMAX), decided once. */
+static int x_level(rs_instance *in, int c) {
+    if (in->Xlev[c] >= 0) return in->Xlev[c];
+    int j0 = c << X_LMAX, lev = 0;
+    for (int L = X_LMAX; L >= 1 && !lev; --L) {
+        int s = 1 << L, ok = 1;
+        for (int j = j0; j < j0 + (1 << X_LMAX) && ok; j += s) {
+            double e;
+            if (x_check(in, j, j + s / 2, j + s, s * in->m->dW, &e) != RS_OK) return -1;
+            if (!(e <= 1.0)) ok = 0;
+        }
+        if (ok) lev = L - 1;
+        if (ok || L == 1) break;
+    }
+    in->Xlev[c] = (signed char)lev;
+    return lev;
+}
+
+/* Grid interval of speed W: entries A, B at its ends, the fraction u and the spacing dw. */
+static int X_interval_dw(rs_instance *in, double W, const cplx **A, const cplx **B, double *u,
+                         double *dw) {
     const rs_model *m = in->m;
-    double x = W / m->dW;
-    int j = (int)floor(x);
-    *u = x - j;
-    j += in->J;
-    if (j < 0 || j + 1 > 2 * in->J)
+    double x = W / m->dW + in->J;
+    int jf = (int)floor(x);
+    if (jf < 0 || jf + 1 > 2 * in->J)
         return fail(in, "speed: expected |W| <= max_speed = %.6g rad/s (export option), got %.9g",
                     m->Wmax, W);
+    int c = jf >> X_LMAX;
+    if (c >= in->ncell) c = in->ncell - 1;
+    int L = x_level(in, c);
+    if (L < 0) return RS_ERROR;
+    int s = 1 << L, j = jf / s * s;
+    *u = (x - j) / s;
+    *dw = s * m->dW;
     *A = X_at(in, j);
-    *B = *A ? X_at(in, j + 1) : NULL;
+    *B = *A ? X_at(in, j + s) : NULL;
     return *B ? RS_OK : RS_ERROR;
+}
+
+/* Local table spacing at speed W (rad/s). */
+static int x_spacing(rs_instance *in, double W, double *dw) {
+    const cplx *A, *B;
+    double u;
+    return X_interval_dw(in, W, &A, &B, &u, dw);
 }
 
 /* Grid interval of W and the cubic Hermite weights (value, derivative x spacing at each end):
  * f(W) = w[0] f_A + w[1] f'_A + w[2] f_B + w[3] f'_B. */
 static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B, double *w) {
-    double u, dw = in->m->dW;
-    if (X_interval(in, W, A, B, &u) != RS_OK) return RS_ERROR;
+    double u, dw;
+    if (X_interval_dw(in, W, A, B, &u, &dw) != RS_OK) return RS_ERROR;
     double u2 = u * u, u3 = u2 * u;
     w[0] = 2 * u3 - 3 * u2 + 1;
     w[1] = (u3 - 2 * u2 + u) * dw;
@@ -823,12 +917,13 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
     if (a != 0.0) {   /* static high-mode response to the sweep load, output rows */
         int r = in->m->r, nod = in->nod;
         const cplx *A, *B;
-        double u;
-        if (X_interval(in, W, &A, &B, &u) != RS_OK) return RS_ERROR;
-        size_t o = 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r;
+        double hw[4];
+        if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
+        size_t o = 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r, ow = o + 2 * (size_t)nod;
         for (int k = 0; k < nod; ++k) {
-            cplx g1 = (1 - u) * A[o + k] + u * B[o + k];
-            cplx g2 = (1 - u) * A[o + nod + k] + u * B[o + nod + k];
+            cplx g1 = hw[0] * A[o + k] + hw[1] * A[ow + k] + hw[2] * B[o + k] + hw[3] * B[ow + k];
+            cplx g2 = hw[0] * A[o + nod + k] + hw[1] * A[ow + nod + k] + hw[2] * B[o + nod + k] +
+                      hw[3] * B[ow + nod + k];
             cplx q = -a * g1 - a * a * g2;
             d[r + k] += creal(q * e);
             v[r + k] += creal(q * iwe);
@@ -855,7 +950,7 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
 }
 
 /* Reduced resolvent at W (cubic Hermite of R with R_W), into Rout (r x r). */
-static int resolvent(rs_instance *in, double W, cplx *Rout) {
+static int resolvent(rs_instance *in, double W, double *Rout) {
     int r = in->m->r, nrow = in->nrow;
     const cplx *A, *B;
     double hw[4];
@@ -865,40 +960,58 @@ static int resolvent(rs_instance *in, double W, cplx *Rout) {
     /* real loops over the interleaved parts (no complex-multiply overhead) */
     const double *a0 = (const double *)(A + o), *a1 = a0 + rr2, *b0 = (const double *)(B + o),
                  *b1 = b0 + rr2;
-    double *out = (double *)Rout;
+    double *out = Rout;
     for (size_t k = 0; k < rr2; ++k)
         out[k] = h00 * a0[k] + h10 * a1[k] + h01 * b0[k] + h11 * b1[k];
     return RS_OK;
 }
 
+/* Split layout of an r x r complex matrix A (the reduced resolvent in the tables and in a
+ * step): the real parts, then the imaginary parts, each transposed (entry (a, b) at b r + a),
+ * so that products run down contiguous columns (vectorised). */
+static void to_split(const cplx *A, int r, double *out) {
+    size_t rr = (size_t)r * r;
+    for (int a = 0; a < r; ++a)
+        for (int b = 0; b < r; ++b) {
+            out[(size_t)b * r + a] = creal(A[(size_t)a * r + b]);
+            out[rr + (size_t)b * r + a] = cimag(A[(size_t)a * r + b]);
+        }
+}
+
 /* x = (i w - A)^-1 u for A = [[0, I], [-Kr, -Ct]] (Ct = Cr + W Gr), via the reduced dynamic
- * stiffness: x1 = R (u2 + (i w + Ct) u1), x2 = i w x1 - u1.  u, x: 2r complex. */
-static void apply_resolvent(const rs_instance *in, const cplx *R, double w, const double *Ct,
-                            const cplx *u, cplx *x, cplx *tmp) {
+ * stiffness: x1 = R (u2 + (i w + Ct) u1), x2 = i w x1 - u1.  u, x: 2r complex; R split
+ * (to_split), CtT = Ct transposed; tmp: 4 r doubles. */
+static void apply_resolvent(const rs_instance *in, const double *R, double w, const double *CtT,
+                            const cplx *u, cplx *x, double *tmp) {
     int r = in->m->r;
-    const double *ur = (const double *)u;       /* C99: a complex is an array of 2 doubles */
+    size_t rr = (size_t)r * r;
+    double *restrict tre = tmp, *restrict tim = tmp + r, *restrict xre = tmp + 2 * r,
+           *restrict xim = tmp + 3 * r;
     int u1zero = 1;
     for (int a = 0; a < r && u1zero; ++a) if (u[a] != 0.0) u1zero = 0;
     for (int a = 0; a < r; ++a) {
-        double sr = creal(u[r + a]) - w * cimag(u[a]), si = cimag(u[r + a]) + w * creal(u[a]);
-        if (!u1zero) {
-            const double *c = Ct + (size_t)a * r;
-            for (int b = 0; b < r; ++b) { sr += c[b] * ur[2 * b]; si += c[b] * ur[2 * b + 1]; }
-        }
-        tmp[a] = sr + I * si;
+        tre[a] = creal(u[r + a]) - w * cimag(u[a]);
+        tim[a] = cimag(u[r + a]) + w * creal(u[a]);
     }
-    const double *tr = (const double *)tmp;
-    for (int a = 0; a < r; ++a) {
-        const double *ra = (const double *)(R + (size_t)a * r);
-        double sr = 0, si = 0;
+    if (!u1zero)
         for (int b = 0; b < r; ++b) {
-            double xr = ra[2 * b], xi = ra[2 * b + 1], yr = tr[2 * b], yi = tr[2 * b + 1];
-            sr += xr * yr - xi * yi;
-            si += xr * yi + xi * yr;
+            double ur = creal(u[b]), ui = cimag(u[b]);
+            const double *restrict c = CtT + (size_t)b * r;
+            for (int a = 0; a < r; ++a) { tre[a] += c[a] * ur; tim[a] += c[a] * ui; }
         }
-        x[a] = sr + I * si;
+    for (int a = 0; a < r; ++a) xre[a] = xim[a] = 0.0;
+    for (int b = 0; b < r; ++b) {
+        double tr = tre[b], ti = tim[b];
+        const double *restrict pr = R + (size_t)b * r, *restrict pi = R + rr + (size_t)b * r;
+        for (int a = 0; a < r; ++a) {
+            xre[a] += pr[a] * tr - pi[a] * ti;
+            xim[a] += pr[a] * ti + pi[a] * tr;
+        }
     }
-    for (int a = 0; a < r; ++a) x[r + a] = I * w * x[a] - u[a];
+    for (int a = 0; a < r; ++a) {
+        x[a] = xre[a] + I * xim[a];
+        x[r + a] = I * w * x[a] - u[a];
+    }
 }
 
 /* Window of an unresolved (nearly undamped) critical speed: the speeds of the step
@@ -1071,15 +1184,18 @@ static int setup(rs_instance *in) {
     in->PGS = calloc((size_t)r * (nf ? nf : 1), sizeof(double));
     in->wD = malloc(nn * sizeof(cplx));
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
-    in->wRc = malloc(((size_t)2 * r * r + 12 * (size_t)r) * sizeof(cplx));
+    in->wRc = malloc(((size_t)4 * r * r + 12 * (size_t)r) * sizeof(cplx));
     in->cX = malloc((size_t)2 * nrow * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
-    in->wsc = malloc(((size_t)r * r + 12 * (size_t)r) * sizeof(cplx));
+    in->wsc = malloc(((size_t)r * r + 14 * (size_t)r) * sizeof(cplx));
     in->wq = calloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
     in->KLU = malloc(nn * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
     in->wCt = malloc((size_t)r * r * sizeof(double));
+    in->CrT = malloc((size_t)r * r * sizeof(double));
+    in->GrT = malloc((size_t)r * r * sizeof(double));
+    in->wRs = malloc(2 * (size_t)r * r * sizeof(double));
     in->Ecur = malloc(n2n2 * sizeof(double));
     in->cW = in->eW = in->eh = NAN;
     in->wx = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
@@ -1090,14 +1206,20 @@ static int setup(rs_instance *in) {
     in->wF = malloc(n2n2 * sizeof(double));
     size_t ng = (size_t)2 * in->nod + 2 * r;
     in->wG = malloc((ng > n2n2 ? ng : n2n2) * sizeof(double));
-    in->J = (int)ceil(m->Wmax / m->dW) + 2;
+    {   /* 2 J a whole number of cells */
+        int half = 1 << (X_LMAX - 1), J = (int)ceil(m->Wmax / m->dW) + 2;
+        in->J = (J + half - 1) / half * half;
+    }
     in->Je = (int)ceil(m->Wmax / m->dWe) + 2;
     in->X = calloc((size_t)2 * in->J + 1, sizeof(cplx *));
+    in->ncell = 2 * in->J >> X_LMAX;
+    in->Xlev = malloc((size_t)in->ncell);
+    if (in->Xlev) memset(in->Xlev, -1, (size_t)in->ncell);
     if (!in->od || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
-        !in->wE || !in->wF || !in->wG || !in->X)
+        !in->wsc || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
         in->od[2 * p] = 4 * (m->pnode[p] - 1);
@@ -1182,6 +1304,11 @@ static int setup(rs_instance *in) {
         double d = fabs(in->Kr[a * r + a]);
         in->wk[a] = sqrt(d > 1.0 ? d : 1.0);
     }
+    for (int a = 0; a < r; ++a)
+        for (int b = 0; b < r; ++b) {
+            in->CrT[b * r + a] = in->Cr[a * r + b];
+            in->GrT[b * r + a] = in->Gr[a * r + b];
+        }
     {
         double *t = in->wA;
         memcpy(t, in->Kr, (size_t)r * r * sizeof(double));
@@ -1392,8 +1519,9 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
      * solution for its quadratic envelope about mid-step on the carrier e^{i Wm s'},
      * th(s') = th_m + Wm s' + a s'^2 / 2, s' in [-h/2, h/2] */
     if (a != 0.0 || win) {
-        cplx *R = in->wsc, *cm = R + (size_t)r * r, *c0 = cm + r, *cp = c0 + r, *u = cp + r,
-             *P2 = u + n2, *P1 = P2 + n2, *P0 = P1 + n2, *tmp = P0 + n2;
+        cplx *Rc = in->wsc, *cm = Rc + (size_t)r * r, *c0 = cm + r, *cp = c0 + r, *u = cp + r,
+             *P2 = u + n2, *P1 = P2 + n2, *P0 = P1 + n2;
+        double *tmp = (double *)(P0 + n2), *R = in->wRs;
         /* carrier: Wm; near a nearly undamped critical shifted by 0.05 / h, so that the
          * particular solution stays of the size of the response (no cancellation against
          * the homogeneous part); the envelope takes e^{-i (wc - Wm) s'} */
@@ -1405,7 +1533,8 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
                 c0[k] = (Wm * Wm - I * a) * gu + gb;
                 cp[k] = (W1 * W1 - I * a) * gu + gb;
             }
-            if (reduced_resolvent(in, wc, Wm, R) != RS_OK) goto done;
+            if (reduced_resolvent(in, wc, Wm, Rc) != RS_OK) goto done;
+            to_split(Rc, r, R);
         } else if (modal_load(in, W0, a, cm) != RS_OK || modal_load(in, Wm, a, c0) != RS_OK ||
                    modal_load(in, W1, a, cp) != RS_OK || resolvent(in, Wm, R) != RS_OK)
             goto done;
@@ -1419,8 +1548,8 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             cp[k] = 2.0 * (bp - 2.0 * b0 + bm) / (h * h); /* b2 */
         }
         for (int k = 0; k < r; ++k) { u[k] = 0; u[r + k] = cp[k]; }
-        double *Ct = in->wCt;
-        for (int k = 0; k < r * r; ++k) Ct[k] = in->Cr[k] + Wm * in->Gr[k];
+        double *Ct = in->wCt;   /* transposed */
+        for (int k = 0; k < r * r; ++k) Ct[k] = in->CrT[k] + Wm * in->GrT[k];
         apply_resolvent(in, R, wc, Ct, u, P2, tmp);
         for (int k = 0; k < n2; ++k) u[k] = -2.0 * P2[k];
         for (int k = 0; k < r; ++k) u[r + k] += c0[k];
@@ -1517,8 +1646,14 @@ done:
  * the step (the quadratic envelope of the modal load then stays accurate near criticals). */
 static int advance_sub(rs_instance *in, const double *src, double h, const double *inp,
                        const double *din, double *dst, double *out) {
-    double dWmax = 2.0 * in->m->dW, dW = fabs(din[0]) * h, W1 = inp[0] + din[0] * h;
-    double nsd = dW > dWmax ? ceil(dW / dWmax) : 1.0;
+    double dW = fabs(din[0]) * h, W1 = inp[0] + din[0] * h, dWmax = 0.0;
+    if (dW > 2.0 * in->m->dW) {   /* two local table spacings (the finer of the step's ends) */
+        double s0, s1;
+        if (x_spacing(in, inp[0], &s0) != RS_OK || x_spacing(in, W1, &s1) != RS_OK)
+            return RS_ERROR;
+        dWmax = 2.0 * (s0 < s1 ? s0 : s1);
+    }
+    double nsd = dW > dWmax && dWmax > 0 ? ceil(dW / dWmax) : 1.0;
     if (din[0] != 0.0 && in_window(in, inp[0] < W1 ? inp[0] : W1, inp[0] < W1 ? W1 : inp[0])) {
         /* near a nearly undamped critical: keep the envelope's cubic term a h^2 / 8 below
          * 1e-6 (the resolvent there amplifies it by 1 / half-width) */

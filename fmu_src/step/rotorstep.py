@@ -40,6 +40,11 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SOURCES = ("rotorstep.c",)
+#: Optimisation flags of every build of the C step (the pythonfmu FMU's library, the native
+#: FMUs, the benchmarks): -O3 vectorises its elementwise table interpolation (SSE2, the x86-64
+#: baseline); -fno-math-errno lets sqrt/sincos inline (the step never reads errno).  Neither
+#: changes floating-point semantics.
+OPT_FLAGS = ("-O3", "-fno-math-errno")
 HEADER = "rotorstep.h"
 _TARGETS = {"linux64": "librotorstep.so", "win64": "rotorstep.dll"}
 
@@ -77,7 +82,7 @@ def build_library(out_dir, *, cc: str = "gcc", target: str = "linux64") -> Path:
     out = out_dir / _TARGETS[target]
     fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=out.name + ".", suffix=".tmp")
     os.close(fd)
-    cmd = [cc, "-std=c99", "-O2", "-shared", "-Wall", "-Wextra", "-o", tmp]
+    cmd = [cc, "-std=c99", *OPT_FLAGS, "-shared", "-Wall", "-Wextra", "-o", tmp]
     if target == "linux64":
         cmd += ["-fPIC", "-fvisibility=hidden"]
     else:
