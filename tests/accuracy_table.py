@@ -31,6 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from rotorfe import Excitation, PointUnbalance, RotorSystem, load_model  # noqa: E402
 
+from step import StepError  # noqa: E402
+
 from reference_integrator import (TWO_PI, Pedestal, ReferenceModel,  # noqa: E402
                                   ReferenceResult,
                                   SpeedProfile, coupled_reference, deepthikumar_with_bearings, relative_error, simulate_exact,
@@ -60,7 +62,7 @@ def system(key: str = "deepthikumar2013") -> RotorSystem:
         return RotorSystem(load_model("deepthikumar2013"))
     if key.startswith("k"):
         return deepthikumar_with_bearings(stiffness=float(key[1:]))
-    if key == "three":
+    if key == "three" or key.startswith("three_k"):
         import tomllib
 
         from rotorfe import rotor_from_dict
@@ -69,8 +71,17 @@ def system(key: str = "deepthikumar2013") -> RotorSystem:
             d = copy.deepcopy(tomllib.load(fh))
         extra = dict(d["bearings"][1])
         extra.update(node=9, name="middle")
+        if key != "three":   # three_k<N/m>: a stiffer third bearing, damping 1e-4 s x k
+            k = float(key[len("three_k"):])
+            for name in list(extra):
+                if name.startswith(("kxx", "kyy")):
+                    extra[name] = k
+                elif name.startswith(("cxx", "cyy")):
+                    extra[name] = 1e-4 * k
+                elif name.startswith(("kxy", "kyx", "cxy", "cyx")):
+                    extra[name] = 0.0
         d["bearings"].append(extra)
-        d["name"] = "deepthikumar2013_three_bearings"
+        d["name"] = f"deepthikumar2013_{key}_bearings"
         return RotorSystem(rotor_from_dict(d, source="deepthikumar2013 + bearing at node 9"))
     raise KeyError(key)
 
@@ -600,21 +611,44 @@ def case_base_motion(stepper_cls):
 DETACH = dict(rate=TWO_PI * 500.0, t_end=0.2, k=2)      # third bearing (node 9) detached
 
 
+def detached_profile():
+    return SpeedProfile.ramp(0.0, DETACH["rate"], 10.0)
+
+
 @lru_cache(maxsize=None)
-def detached_reference():
-    prof = SpeedProfile.ramp(0.0, DETACH["rate"], 10.0)
-    m = ReferenceModel(system("three"), Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y,
-                                                   points=EXC.points))
-    return prof, simulate_newmark(m, profile=prof, t_end=DETACH["t_end"], h=2e-5,
+def detached_reference(key="three"):
+    prof = detached_profile()
+    m = ReferenceModel(system(key), Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y,
+                                               points=EXC.points))
+    h = 2e-5 if key == "three" else 5e-6
+    return prof, simulate_newmark(m, profile=prof, t_end=DETACH["t_end"], h=h,
                                   output_step=1e-4, start="rest")
 
 
-def case_detached(stepper_cls, h=1e-4):
-    """Bearing 3 detached, its force closed by the master from the journal outputs
-    (f = -(k x + c v), held over the step), run-up from rest at 500 Hz/s."""
-    prof, ref = detached_reference()
+def detached_loop_gain(key="three") -> float:
+    """Static gain of the explicit external-bearing loop: the detached bearing's stiffness
+    times the rotor's static compliance at that journal with the bearing detached (x
+    direction; K^-1 of the other bearings and the shaft).  The step's quasi-static part
+    answers a force within the same step, so the loop f -> -k S f diverges at any step size
+    once this exceeds 1."""
+    sysm = system(key)
     k = DETACH["k"]
-    brg = system("three").rotor.bearings[k]
+    brg = sysm.rotor.bearings[k]
+    kk, _ = brg.coefficients(0.0)
+    K = np.array(sysm.K(0.0), dtype=float)     # a copy: modified below
+    d = sysm.dof(brg.node, "u")
+    K[np.ix_([d, d + 1], [d, d + 1])] -= kk     # detach it (u, v of the node)
+    return float(kk[0, 0] * np.linalg.inv(K)[d, d])
+
+
+def case_detached(stepper_cls, h=1e-4, key="three"):
+    """Bearing 3 detached, its force closed by the master from the journal outputs
+    (f = -(k x + c v), held over the step), run-up from rest at 500 Hz/s.  ``key``: the
+    rotor (``three``: the third bearing as the others, 8000 N/m; ``three_k<N/m>``: stiffer).
+    A run that blows up returns inf."""
+    prof = detached_profile()
+    k = DETACH["k"]
+    brg = system(key).rotor.bearings[k]
     kk, cc = brg.coefficients(0.0)
     exc = Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y, points=EXC.points)
     nb = 3
@@ -627,8 +661,15 @@ def case_detached(stepper_cls, h=1e-4):
         u[6 * k:6 * k + 2] = f
         return u
 
-    run = drive(stepper_cls, "three", exc, h=h, t_end=DETACH["t_end"], profile=prof,
-                detached=(k,), feedback=feedback)
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            run = drive(stepper_cls, key, exc, h=h, t_end=DETACH["t_end"], profile=prof,
+                        detached=(k,), feedback=feedback)
+        except StepError:    # the C step refuses non-finite inputs: the loop diverged
+            return math.inf
+    if not np.all(np.isfinite(run.channels)):
+        return math.inf
+    ref = detached_reference(key)[1]
     names = [n for n in run.names if n.startswith("probe") or n.startswith(("bearing1_f",
                                                                            "bearing2_f"))]
     return compare(run, ref, channels=names, every=int(round(h / 1e-4)))
@@ -815,6 +856,10 @@ def rows():
          lambda s: pct(case_base_motion(s))),
         ("detached bearing + external force loop, 0.1 ms", "1 %",
          lambda s: pct(case_detached(s))),
+        ("the same loop at 1 / 2 ms (static loop gain 0.91)", "1 % at 1 ms",
+         lambda s: pct(case_detached(s, h=1e-3)) + " / " + pct(case_detached(s, h=2e-3))),
+        ("the same loop, third bearing 1e6 N/m (static loop gain 113), 0.1 ms", "diverges",
+         lambda s: pct(case_detached(s, h=1e-4, key="three_k1e6"))),
     ]
     def both_schemes(s, kp):
         jac = pct(case_pedestals(s, kp))

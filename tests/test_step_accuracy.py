@@ -12,6 +12,7 @@ import pytest
 from accuracy_table import (AfterStepper, case_angle_trapezoid, case_base_motion,
                             case_detached, case_fast_change, case_force_500, case_rest_runup,
                             case_runup, case_static, case_steady_state, case_step_force,
+                            detached_loop_gain,
                             case_step_independence, case_stiff, steady_speeds_hz)
 
 S = AfterStepper
@@ -98,3 +99,13 @@ def test_detached_bearing_closed_by_an_external_bearing_loop_within_1_percent():
     """Bearing 3 (node 9) detached; the master closes it with f = -(k x + c v) from the
     journal outputs every 0.1 ms; the reference has the bearing attached."""
     assert case_detached(S) < 1e-2
+
+
+def test_explicit_external_bearing_loop_holds_while_its_static_gain_is_below_1():
+    """README's step limit of the explicit external-bearing loop: the step's quasi-static
+    part answers the force within the step, so the loop's static gain k S (k the external
+    bearing, S the rotor's static compliance at its journal) decides, not the step: gain 0.91
+    (8000 N/m) holds 1 % at 1 ms; gain 113 (1e6 N/m) diverges even at 0.1 ms."""
+    assert detached_loop_gain("three") < 1.0 < detached_loop_gain("three_k1e6")
+    assert case_detached(S, h=1e-3) < 1e-2
+    assert not case_detached(S, h=1e-4, key="three_k1e6") < 1.0
