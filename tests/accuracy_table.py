@@ -675,6 +675,40 @@ def case_detached(stepper_cls, h=1e-4, key="three"):
     return compare(run, ref, channels=names, every=int(round(h / 1e-4)))
 
 
+def case_linearised(stepper_cls, h=1e-3, key_fmu="three_k7e5", key_true="three_k1e6"):
+    """A stiff external bearing kept inside the step at a linearisation (the rotor of
+    ``key_fmu``, bearing 3 attached), the master feeding only the remainder
+    f = -((k_true - k_lin) x + (c_true - c_lin) v) through the force inputs, against the
+    monolithic reference of ``key_true``; run-up from rest at 500 Hz/s."""
+    prof = detached_profile()
+    k = DETACH["k"]
+    k_lin, c_lin = system(key_fmu).rotor.bearings[k].coefficients(0.0)
+    k_true, c_true = system(key_true).rotor.bearings[k].coefficients(0.0)
+    dk, dc = k_true - k_lin, c_true - c_lin
+    exc = Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y, points=EXC.points)
+    nb = 3
+
+    def feedback(o):
+        x = np.array([o[f"bearing{k + 1}_x"], o[f"bearing{k + 1}_y"]])
+        v = np.array([o[f"bearing{k + 1}_vx"], o[f"bearing{k + 1}_vy"]])
+        u = np.zeros(6 * nb)
+        u[6 * k:6 * k + 2] = -(dk @ x + dc @ v)
+        return u
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        try:
+            run = drive(stepper_cls, key_fmu, exc, h=h, t_end=DETACH["t_end"], profile=prof,
+                        feedback=feedback)
+        except StepError:
+            return math.inf
+    if not np.all(np.isfinite(run.channels)):
+        return math.inf
+    ref = detached_reference(key_true)[1]
+    names = [n for n in run.names if n.startswith("probe") or n.startswith(("bearing1_f",
+                                                                           "bearing2_f"))]
+    return compare(run, ref, channels=names, every=int(round(h / 1e-4)))
+
+
 PEDESTAL = dict(mass=50.0, zeta=0.02, bearing=5e6, rate=TWO_PI * 1000.0, w1=TWO_PI * 150.0,
                 t_end=0.2)
 

@@ -12,7 +12,7 @@ import pytest
 from accuracy_table import (AfterStepper, case_angle_trapezoid, case_base_motion,
                             case_detached, case_fast_change, case_force_500, case_rest_runup,
                             case_runup, case_static, case_steady_state, case_step_force,
-                            detached_loop_gain,
+                            case_linearised, detached_loop_gain,
                             case_step_independence, case_stiff, steady_speeds_hz)
 
 S = AfterStepper
@@ -109,3 +109,9 @@ def test_explicit_external_bearing_loop_holds_while_its_static_gain_is_below_1()
     assert detached_loop_gain("three") < 1.0 < detached_loop_gain("three_k1e6")
     assert case_detached(S, h=1e-3) < 1e-2
     assert not case_detached(S, h=1e-4, key="three_k1e6") < 1.0
+
+
+def test_stiff_external_bearing_on_a_linearisation_inside_the_step_is_stable():
+    """README's remedy: the 1e6 N/m bearing kept inside at 7e5 N/m (30 % off), the master
+    feeding the remainder: stable and within 1 % at 0.1 ms (the detached loop diverges)."""
+    assert case_linearised(S, h=1e-4) < 1e-2
