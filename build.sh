@@ -51,6 +51,9 @@ fmu() {
             --platform "$platforms" --out dist/RotorBearing_native_fmi2.fmu
         "$venv/bin/rotorbal" fmu build deepthikumar2013 --kind native --fmi 3 \
             --platform "$platforms" --out dist/RotorBearing_native_fmi3.fmu
+        # the pedestal of the multi-FMU example (README "Native FMUs")
+        "$venv/bin/rotorbal" fmu build pedestal --kind native --fmi 2 \
+            --platform "$platforms" --out dist/Pedestal_native_fmi2.fmu
     fi
 }
 
