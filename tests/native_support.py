@@ -78,6 +78,7 @@ def wine_env() -> dict:
     """Environment for Wine: quiet, 64-bit, a prefix kept in a cache folder (created on the
     first run, ~10 s), no Mono/Gecko installers."""
     cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+    cache.mkdir(parents=True, exist_ok=True)    # wine makes the prefix, not its parents
     env = dict(os.environ)
     env.update(WINEPREFIX=str(cache / "rotorbal-wine64"), WINEDEBUG="-all", WINEARCH="win64",
                WINEDLLOVERRIDES="mscoree,mshtml=")
