@@ -1,7 +1,11 @@
-"""FMI 2.0 co-simulation modelDescription.xml from the one interface definition.
+"""The one modelDescription.xml writer (FMI 2.0 and 3.0 co-simulation) of every FMU kind.
 
-Every variable, unit and display unit comes from :mod:`rotorfe.interface`; the FMU kinds
-differ only in the arguments (model identifier, execution-tool need, generation tool).
+Every variable, unit and display unit comes from the interface definition
+(:mod:`rotorfe.interface` for a rotor, ``fmu_src/pedestal/interface.py`` for the pedestal);
+the FMU kinds (pythonfmu, native) differ only in the arguments: model identifier, execution-tool
+need, generation tool, description.  FMI 3.0 adds, per Real input, a ``der(<input>)`` Float64
+input carrying its first derivative, and the independent variable ``time``
+(:func:`derivative_inputs`, :func:`time_value_reference`; the native C tables use the same).
 """
 
 from __future__ import annotations
@@ -19,6 +23,12 @@ INPUT_RECONSTRUCTION = (
     "(the angle equals the trapezoidal integral of the sampled speed). When a master gives "
     "derivatives for some inputs of a step, the others are held over that step.")
 
+_LOG_CATEGORIES = (("logStatusWarning", "messages with status warning"),
+                   ("logStatusDiscard", "messages with status discard (a step not taken)"),
+                   ("logStatusError", "messages with status error"),
+                   ("logStatusFatal", "messages with status fatal"),
+                   ("logAll", "all messages"))
+
 
 def _fmt(x) -> str:
     if isinstance(x, bool):
@@ -28,102 +38,184 @@ def _fmt(x) -> str:
     return f"{float(x):.17g}"
 
 
-def description_text(iface, *, options: dict) -> str:
-    """The modelDescription's description: names the model and the build options."""
+def description_text(iface, *, options: dict, engine: str) -> str:
+    """The description of a rotor FMU: names the model, the build options and the engine."""
     opts = ", ".join(f"{k} = {v}" for k, v in options.items())
     return (f"Flexible rotor-bearing FE model '{iface.model_name}' ({iface.n_nodes} nodes, "
             f"{iface.n_probes} probes, {iface.n_bearings} bearings; {opts}) with distributed "
             "unbalance, bow and point unbalances, driven by a speed input; outputs probe "
-            "displacements, bearing forces and journal motion, angle and keyphasor. "
-            + INPUT_RECONSTRUCTION)
+            f"displacements, bearing forces and journal motion, angle and keyphasor; {engine}. "
+            + INPUT_RECONSTRUCTION + " (FMI 3.0: the der(<input>) inputs carry the "
+            "derivatives.)")
 
 
-def model_description_fmi2(iface, *, guid: str, model_identifier: str, options: dict,
-                           needs_execution_tool: bool, generation_tool: str,
-                           step_size: float = 1e-3, stop_time: float = 10.0) -> bytes:
-    """modelDescription.xml (UTF-8 bytes) of an FMI 2.0 co-simulation FMU.
+def _derivative_unit(unit: str | None) -> str | None:
+    if unit is None:
+        return None
+    return unit[:-2] + "/s2" if unit.endswith("/s") else unit + "/s"
+
+
+def derivative_inputs(iface) -> list[dict]:
+    """FMI 3 inputs that carry the first derivative of each Real input (``der(name)``)."""
+    base = len(iface.variables)
+    rows = []
+    for v in iface.variables:
+        if v.causality == "input" and v.type == "Real":
+            rows.append({"name": f"der({v.name})", "value_reference": base + len(rows),
+                         "of": v, "unit": _derivative_unit(v.unit)})
+    return rows
+
+
+def time_value_reference(iface) -> int:
+    """FMI 3 value reference of the independent variable: after the der(...) inputs."""
+    return len(iface.variables) + len(derivative_inputs(iface))
+
+
+def _units_used(iface, units: dict, fmi_version: int) -> dict:
+    used = {"s": units["s"]} if fmi_version == 3 else {}
+    missing = sorted({v.unit for v in iface.variables if v.unit and v.unit not in units})
+    if missing:
+        raise ValueError(f"unit definitions: no definition for unit(s) {missing}")
+    for v in iface.variables:
+        if v.unit:
+            used[v.unit] = units[v.unit]
+    if fmi_version == 3:
+        for d in derivative_inputs(iface):
+            if d["unit"] and d["unit"] not in used:
+                if d["unit"] in units:
+                    used[d["unit"]] = units[d["unit"]]
+                else:
+                    base = dict(units[d["of"].unit][0])
+                    base["s"] = base.get("s", 0) - 1
+                    used[d["unit"]] = ({k: e for k, e in base.items() if e}, ())
+    return used
+
+
+def _unit_definitions(parent, units: dict) -> None:
+    ud = ET.SubElement(parent, "UnitDefinitions")
+    for name, (base, displays) in units.items():
+        u = ET.SubElement(ud, "Unit", {"name": name})
+        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in base.items() if e})
+        for dname, factor in displays:
+            ET.SubElement(u, "DisplayUnit", {"name": dname, "factor": _fmt(float(factor))})
+
+
+def _value_attrs(v) -> dict:
+    a = {}
+    if v.type == "Real":
+        if v.unit:
+            a["unit"] = v.unit
+        if v.display_unit:
+            a["displayUnit"] = v.display_unit
+    if v.start is not None and v.causality != "output":
+        a["start"] = _fmt(bool(v.start) if v.type == "Boolean" else
+                          int(v.start) if v.type == "Integer" else float(v.start))
+    if v.type != "Boolean":
+        for key in ("min", "max"):
+            x = getattr(v, key)
+            if x is not None:
+                a[key] = _fmt(int(x) if v.type == "Integer" else float(x))
+    return a
+
+
+def model_description(iface, *, fmi_version: int, guid: str, model_identifier: str,
+                      description: str, needs_execution_tool: bool, generation_tool: str,
+                      units: dict | None = None, step_size: float = 1e-3,
+                      stop_time: float = 10.0) -> bytes:
+    """modelDescription.xml (UTF-8 bytes) of an FMI 2.0 or 3.0 co-simulation FMU.
 
     Parameters
     ----------
     iface : rotorfe.interface.Interface
+        The variables, in value-reference order.
+    fmi_version : {2, 3}
     guid : str
+        FMI 2 ``guid`` / FMI 3 ``instantiationToken``.
     model_identifier : str
         Name of the binary (binaries/<platform>/<model_identifier>.so).
-    options : dict
-        Build options to name in the description (e.g. cutoff frequency).
+    description : str
+        The FMU's description (e.g. :func:`description_text`).
     needs_execution_tool : bool
     generation_tool : str
+    units : dict, optional
+        Unit definitions by name, ``{name: (base exponents, ((display, factor), ...))}``;
+        default :data:`rotorfe.interface.UNIT_DEFINITIONS`.
     step_size, stop_time : float
         Default experiment (s).
     """
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid,
-        "description": description_text(iface, options=options), "author": "rotorbal",
-        "version": INTERFACE_VERSION, "generationTool": generation_tool,
-        "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc)
-        .strftime("%Y-%m-%dT%H:%M:%SZ"),
-        "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
-    ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": model_identifier,
-        "needsExecutionTool": _fmt(needs_execution_tool),
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "true", "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true", "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false"})
-    used = []
-    for v in iface.variables:
-        if v.unit and v.unit not in used:
-            used.append(v.unit)
-    missing = [u for u in used if u not in UNIT_DEFINITIONS]
-    if missing:
-        raise ValueError(f"rotorfe.interface.UNIT_DEFINITIONS: no definition for unit(s) "
-                         f"{missing}")
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name in used:
-        base, displays = UNIT_DEFINITIONS[name]
-        unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in base.items() if e})
-        for dname, factor in displays:
-            ET.SubElement(unit, "DisplayUnit", name=dname, factor=f"{factor:.17g}")
-    cats = ET.SubElement(root, "LogCategories")
-    for name, what in (("logStatusWarning", "messages with status warning"),
-                       ("logStatusDiscard", "messages with status discard"),
-                       ("logStatusError", "messages with status error"),
-                       ("logStatusFatal", "messages with status fatal"),
-                       ("logAll", "all messages")):
-        ET.SubElement(cats, "Category", name=name, description=what)
-    ET.SubElement(root, "DefaultExperiment", startTime="0", stopTime=_fmt(stop_time),
-                  stepSize=_fmt(step_size))
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version: expected 2 or 3, got {fmi_version!r}")
+    units = UNIT_DEFINITIONS if units is None else units
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    common = {"modelName": iface.model_name, "description": description, "author": "rotorbal",
+              "version": INTERFACE_VERSION, "generationTool": generation_tool,
+              "generationDateAndTime": now, "variableNamingConvention": "flat"}
+    caps = {"modelIdentifier": model_identifier,
+            "needsExecutionTool": _fmt(bool(needs_execution_tool)),
+            "canHandleVariableCommunicationStepSize": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false", "maxOutputDerivativeOrder": "0"}
+    if fmi_version == 2:
+        root = ET.Element("fmiModelDescription", {"fmiVersion": "2.0", "guid": guid, **common,
+                                                   "numberOfEventIndicators": "0"})
+        ET.SubElement(root, "CoSimulation", {
+            **caps, "canInterpolateInputs": "true", "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false",
+            "canNotUseMemoryManagementFunctions": "true", "canRunAsynchronuously": "false"})
+    else:
+        root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0",
+                                                   "instantiationToken": guid, **common})
+        ET.SubElement(root, "CoSimulation", {
+            **caps, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
+            "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
+            "hasEventMode": "false", "providesIntermediateUpdate": "false"})
+    _unit_definitions(root, _units_used(iface, units, fmi_version))
+    logs = ET.SubElement(root, "LogCategories")
+    for cat, what in _LOG_CATEGORIES:
+        ET.SubElement(logs, "Category", {"name": cat, "description": what})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(stop_time),
+                                              "stepSize": _fmt(step_size)})
     mv = ET.SubElement(root, "ModelVariables")
-    outputs = []
-    for i, v in enumerate(iface.variables, start=1):
-        attrs = {"name": v.name, "valueReference": str(v.value_reference),
-                 "description": v.description, "causality": v.causality,
-                 "variability": v.variability}
-        if v.causality == "parameter":
-            attrs["initial"] = "exact"
-        sv = ET.SubElement(mv, "ScalarVariable", attrs)
-        t = {}
-        if v.unit:
-            t["unit"] = v.unit
-        if v.display_unit:
-            t["displayUnit"] = v.display_unit
-        if v.min is not None:
-            t["min"] = _fmt(int(v.min) if v.type == "Integer" else float(v.min))
-        if v.max is not None:
-            t["max"] = _fmt(int(v.max) if v.type == "Integer" else float(v.max))
-        if v.start is not None:
-            t["start"] = _fmt(v.start)
-        ET.SubElement(sv, v.type, t)
-        if v.causality == "output":
-            outputs.append(i)
-    ms = ET.SubElement(root, "ModelStructure")
-    out_el = ET.SubElement(ms, "Outputs")
-    for i in outputs:
-        ET.SubElement(out_el, "Unknown", index=str(i))
-    init_el = ET.SubElement(ms, "InitialUnknowns")
-    for i in outputs:
-        ET.SubElement(init_el, "Unknown", index=str(i))
-    text = ET.tostring(root, encoding="unicode")
-    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
+    outputs = [v for v in iface.variables if v.causality == "output"]
+    if fmi_version == 2:
+        index = {}
+        for i, v in enumerate(iface.variables, start=1):
+            index[v.name] = i
+            attrs = {"name": v.name, "valueReference": str(v.value_reference),
+                     "description": v.description, "causality": v.causality,
+                     "variability": v.variability}
+            sv = ET.SubElement(mv, "ScalarVariable", attrs)
+            ET.SubElement(sv, v.type, _value_attrs(v))
+        ms = ET.SubElement(root, "ModelStructure")
+        outs = ET.SubElement(ms, "Outputs")
+        for v in outputs:
+            ET.SubElement(outs, "Unknown", {"index": str(index[v.name])})
+        iu = ET.SubElement(ms, "InitialUnknowns")
+        for v in outputs:
+            ET.SubElement(iu, "Unknown", {"index": str(index[v.name])})
+    else:
+        tag = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+        for v in iface.variables:
+            attrs = {"name": v.name, "valueReference": str(v.value_reference),
+                     "description": v.description, "causality": v.causality,
+                     "variability": v.variability, **_value_attrs(v)}
+            ET.SubElement(mv, tag[v.type], attrs)
+        ET.SubElement(mv, "Float64", {
+            "name": "time", "valueReference": str(time_value_reference(iface)),
+            "description": "Simulation time (s)", "causality": "independent",
+            "variability": "continuous", "unit": "s"})
+        for d in derivative_inputs(iface):
+            attrs = {"name": d["name"], "valueReference": str(d["value_reference"]),
+                     "description": f"First time derivative of {d['of'].name} over the "
+                     "coming step (0 unless set for that step)", "causality": "input",
+                     "variability": "continuous", "start": "0.0",
+                     "derivative": str(d["of"].value_reference)}
+            if d["unit"]:
+                attrs["unit"] = d["unit"]
+            ET.SubElement(mv, "Float64", attrs)
+        ms = ET.SubElement(root, "ModelStructure")
+        for v in outputs:
+            ET.SubElement(ms, "Output", {"valueReference": str(v.value_reference)})
+        for v in outputs:
+            ET.SubElement(ms, "InitialUnknown", {"valueReference": str(v.value_reference)})
+    return minidom.parseString(ET.tostring(root, encoding="utf-8")).toprettyxml(
+        indent="  ", encoding="UTF-8")

@@ -13,7 +13,6 @@ the fmu_src/build package (``rotorbal.commands.fmu.build_package()``).
 
 from __future__ import annotations
 
-import datetime
 import hashlib
 import importlib.util
 import json
@@ -24,13 +23,11 @@ import subprocess
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.dom import minidom
-from xml.etree import ElementTree as ET
 
 from rotorfe import interface as rif
 from step import OPT_FLAGS
 
-from .model_description import INPUT_RECONSTRUCTION, _fmt
+from . import model_description as md
 from .record import MODEL_FILE, FMUBuildError, prepare, record_json
 
 SRC = Path(__file__).resolve().parents[1]           # fmu_src
@@ -120,161 +117,19 @@ class _Plan:
             self.resource_file = MODEL_FILE
             self.record = record_json(prep)
             self.guid = prep.guid
-            opts = ", ".join(f"{k} = {v}" for k, v in prep.options.items())
-            self.description = (
-                f"Flexible rotor-bearing FE model '{self.iface.model_name}' "
-                f"({self.iface.n_nodes} nodes, {self.iface.n_probes} probes, "
-                f"{self.iface.n_bearings} bearings; {opts}); native C step (no Python). "
-                + INPUT_RECONSTRUCTION + " (FMI 3.0: the der(<input>) inputs carry the "
-                "derivatives.)")
+            self.description = md.description_text(self.iface, options=prep.options,
+                                                   engine="native C step (no Python)")
 
 
 
 # ------------------------------------------------------------------- modelDescription
-def _derivative_unit(unit: str | None) -> str | None:
-    if unit is None:
-        return None
-    return unit[:-2] + "/s2" if unit.endswith("/s") else unit + "/s"
-
-
-def _derivative_inputs(iface) -> list[dict]:
-    """FMI 3 inputs that carry the first derivative of each Real input (``der(name)``)."""
-    base = len(iface.variables)
-    rows = []
-    for v in iface.variables:
-        if v.causality == "input" and v.type == "Real":
-            rows.append({"name": f"der({v.name})", "value_reference": base + len(rows),
-                         "of": v, "unit": _derivative_unit(v.unit)})
-    return rows
-
-
-def _time_vr(iface) -> int:
-    """FMI 3 value reference of the independent variable: after the der(...) inputs."""
-    return len(iface.variables) + len(_derivative_inputs(iface))
-
-
-def _units_used(plan, fmi_version) -> dict:
-    units = {"s": plan.units["s"]} if fmi_version == 3 else {}
-    for v in plan.iface.variables:
-        if v.unit:
-            units[v.unit] = plan.units[v.unit]
-    if fmi_version == 3:
-        for d in _derivative_inputs(plan.iface):
-            if d["unit"] and d["unit"] not in units:
-                if d["unit"] in plan.units:
-                    units[d["unit"]] = plan.units[d["unit"]]
-                else:
-                    base = dict(plan.units[d["of"].unit][0])
-                    base["s"] = base.get("s", 0) - 1
-                    units[d["unit"]] = ({k: e for k, e in base.items() if e}, ())
-    return units
-
-
-def _unit_definitions(parent, units):
-    ud = ET.SubElement(parent, "UnitDefinitions")
-    for name, (base, displays) in units.items():
-        u = ET.SubElement(ud, "Unit", {"name": name})
-        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in base.items()})
-        for dname, factor in displays:
-            ET.SubElement(u, "DisplayUnit", {"name": dname, "factor": _fmt(float(factor))})
-
-
-def _value_attrs(v) -> dict:
-    a = {}
-    if v.type == "Real":
-        if v.unit:
-            a["unit"] = v.unit
-        if v.display_unit:
-            a["displayUnit"] = v.display_unit
-    if v.start is not None and v.causality != "output":
-        a["start"] = _fmt(bool(v.start) if v.type == "Boolean" else
-                          int(v.start) if v.type == "Integer" else float(v.start))
-    if v.type != "Boolean":
-        for key in ("min", "max"):
-            x = getattr(v, key)
-            if x is not None:
-                a[key] = _fmt(int(x) if v.type == "Integer" else float(x))
-    return a
-
-
 def model_description(plan, fmi_version: int, *, step_size=1e-3, stop_time=10.0) -> bytes:
     """modelDescription.xml (UTF-8) of the native FMU, FMI 2.0 or 3.0 co-simulation."""
-    iface = plan.iface
-    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-    common = {"modelName": iface.model_name, "description": plan.description,
-              "generationTool": GENERATION_TOOL, "generationDateAndTime": now,
-              "version": rif.INTERFACE_VERSION, "variableNamingConvention": "flat"}
-    caps = {"modelIdentifier": plan.identifier, "needsExecutionTool": "false",
-            "canHandleVariableCommunicationStepSize": "true",
-            "canBeInstantiatedOnlyOncePerProcess": "false", "maxOutputDerivativeOrder": "0"}
-    if fmi_version == 2:
-        root = ET.Element("fmiModelDescription", {"fmiVersion": "2.0", "guid": plan.guid,
-                                                   **common, "numberOfEventIndicators": "0"})
-        ET.SubElement(root, "CoSimulation", {
-            **caps, "canInterpolateInputs": "true", "canGetAndSetFMUstate": "true",
-            "canSerializeFMUstate": "true", "providesDirectionalDerivative": "false",
-            "canNotUseMemoryManagementFunctions": "true", "canRunAsynchronuously": "false"})
-    else:
-        root = ET.Element("fmiModelDescription", {"fmiVersion": "3.0",
-                                                   "instantiationToken": plan.guid, **common})
-        ET.SubElement(root, "CoSimulation", {
-            **caps, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
-            "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
-            "hasEventMode": "false", "providesIntermediateUpdate": "false"})
-    _unit_definitions(root, _units_used(plan, fmi_version))
-    logs = ET.SubElement(root, "LogCategories")
-    for cat, what in (("logStatusError", "errors"), ("logStatusWarning", "warnings"),
-                      ("logStatusDiscard", "steps not taken"),
-                      ("logAll", "everything else when logging is on")):
-        ET.SubElement(logs, "Category", {"name": cat, "description": what})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": _fmt(stop_time),
-                                              "stepSize": _fmt(step_size)})
-    mv = ET.SubElement(root, "ModelVariables")
-    outputs = [v for v in iface.variables if v.causality == "output"]
-    if fmi_version == 2:
-        index = {}
-        for i, v in enumerate(iface.variables, start=1):
-            index[v.name] = i
-            attrs = {"name": v.name, "valueReference": str(v.value_reference),
-                     "description": v.description, "causality": v.causality,
-                     "variability": v.variability}
-            sv = ET.SubElement(mv, "ScalarVariable", attrs)
-            ET.SubElement(sv, v.type, _value_attrs(v))
-        ms = ET.SubElement(root, "ModelStructure")
-        outs = ET.SubElement(ms, "Outputs")
-        for v in outputs:
-            ET.SubElement(outs, "Unknown", {"index": str(index[v.name])})
-        iu = ET.SubElement(ms, "InitialUnknowns")
-        for v in outputs:
-            ET.SubElement(iu, "Unknown", {"index": str(index[v.name])})
-    else:
-        tag = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
-        for v in iface.variables:
-            attrs = {"name": v.name, "valueReference": str(v.value_reference),
-                     "description": v.description, "causality": v.causality,
-                     "variability": v.variability, **_value_attrs(v)}
-            ET.SubElement(mv, tag[v.type], attrs)
-        ET.SubElement(mv, "Float64", {
-            "name": "time", "valueReference": str(_time_vr(iface)),
-            "description": "Simulation time (s)", "causality": "independent",
-            "variability": "continuous", "unit": "s"})
-        for d in _derivative_inputs(iface):
-            attrs = {"name": d["name"], "valueReference": str(d["value_reference"]),
-                     "description": f"First time derivative of {d['of'].name} over the "
-                     "coming step (0 unless set for that step)", "causality": "input",
-                     "variability": "continuous", "start": "0.0",
-                     "derivative": str(d["of"].value_reference)}
-            if d["unit"]:
-                attrs["unit"] = d["unit"]
-            ET.SubElement(mv, "Float64", attrs)
-        ms = ET.SubElement(root, "ModelStructure")
-        for v in outputs:
-            ET.SubElement(ms, "Output", {"valueReference": str(v.value_reference)})
-        for v in outputs:
-            ET.SubElement(ms, "InitialUnknown", {"valueReference": str(v.value_reference)})
-    text = minidom.parseString(ET.tostring(root, encoding="utf-8")).toprettyxml(
-        indent="  ", encoding="UTF-8")
-    return text
+    return md.model_description(plan.iface, fmi_version=fmi_version, guid=plan.guid,
+                                model_identifier=plan.identifier,
+                                description=plan.description, needs_execution_tool=False,
+                                generation_tool=GENERATION_TOOL, units=plan.units,
+                                step_size=step_size, stop_time=stop_time)
 
 
 # ------------------------------------------------------------------------- C table
@@ -301,10 +156,10 @@ def variable_table(plan, fmi_version: int) -> str:
                     f"'{kinds[v.kind]}', {v.index}, {_c_num(v.min, '-HUGE_VAL')}, "
                     f"{_c_num(v.max, 'HUGE_VAL')}, {_c_num(start, '0.0')}}},")
     if fmi_version == 3:
-        for d in _derivative_inputs(plan.iface):
+        for d in md.derivative_inputs(plan.iface):
             rows.append(f"    {{{d['value_reference']}u, {_c_str(d['name'])}, 'R', 'd', "
                         f"{d['of'].index}, -HUGE_VAL, HUGE_VAL, 0.0}},")
-        rows.append(f"    {{{_time_vr(plan.iface)}u, \"time\", 'R', 't', 0, -HUGE_VAL, "
+        rows.append(f"    {{{md.time_value_reference(plan.iface)}u, \"time\", 'R', 't', 0, -HUGE_VAL, "
                     "HUGE_VAL, 0.0},")
     return "\n".join([
         "/* Generated by fmu_src/build/native.py from the interface definition. */",
@@ -399,12 +254,12 @@ def build_native_fmu(model, *, fmi_version: int = 2, platforms=("linux64",), out
             folder = BINARY_DIRS[fmi_version][p]
             binaries[f"binaries/{folder}/{plan.identifier}{PLATFORMS[p][1]}"] = compile_binary(
                 plan, fmi_version, p, table, lib)
-        md = model_description(plan, fmi_version)
+        xml = model_description(plan, fmi_version)
         fd, tmp_fmu = tempfile.mkstemp(dir=out.parent, prefix=out.name + ".", suffix=".tmp")
         os.close(fd)
         try:
             with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
-                z.writestr("modelDescription.xml", md)
+                z.writestr("modelDescription.xml", xml)
                 for arc, path in binaries.items():
                     z.write(path, arc)
                 for name, path in plan.resources.items():

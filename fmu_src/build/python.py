@@ -30,7 +30,7 @@ import zipfile
 from pathlib import Path
 
 from .ctable import interface_header
-from .model_description import model_description_fmi2
+from .model_description import description_text, model_description
 from .record import FMUBuildError, prepare, record_json
 
 FMU_SRC = Path(__file__).resolve().parents[1]
@@ -144,9 +144,12 @@ def build_python_fmu(model, *, out, fmi_version: int = 2, platforms=("linux64",)
         header = interface_header(prep.interface, guid=prep.guid, model_file="model.rsm")
         step_lib, front = compile_front_end(tmp, header, cc=cc)
         pkg, inner = _pythonfmu_parts()
-        md = model_description_fmi2(
-            prep.interface, guid=prep.guid, model_identifier=MODEL_IDENTIFIER,
-            options=prep.options, needs_execution_tool=True,
+        md = model_description(
+            prep.interface, fmi_version=2, guid=prep.guid, model_identifier=MODEL_IDENTIFIER,
+            description=description_text(
+                prep.interface, options=prep.options,
+                engine="the C step driven from Python (pythonfmu; needs CPython with numpy)"),
+            needs_execution_tool=True,
             generation_tool=f"rotorbal fmu build --kind python (pythonfmu "
                             f"{_pythonfmu_version()}, CPython {sysconfig.get_python_version()})")
         partial = out.with_name(f".{out.name}.{os.getpid()}.partial")
