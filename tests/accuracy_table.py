@@ -641,52 +641,12 @@ def detached_loop_gain(key="three") -> float:
     return float(kk[0, 0] * np.linalg.inv(K)[d, d])
 
 
-def case_detached(stepper_cls, h=1e-4, key="three"):
-    """Bearing 3 detached, its force closed by the master from the journal outputs
-    (f = -(k x + c v), held over the step), run-up from rest at 500 Hz/s.  ``key``: the
-    rotor (``three``: the third bearing as the others, 8000 N/m; ``three_k<N/m>``: stiffer).
-    A run that blows up returns inf."""
-    prof = detached_profile()
-    k = DETACH["k"]
-    brg = system(key).rotor.bearings[k]
-    kk, cc = brg.coefficients(0.0)
+def _external_loop(stepper_cls, key_fmu, key_ref, h, dk, dc, detached):
+    """Run-up from rest at 500 Hz/s with bearing 3's force -(dk x + dc v) fed from its journal
+    outputs (held over the step) against the monolithic reference of ``key_ref``; inf when
+    the loop blows up."""
+    k, nb = DETACH["k"], 3
     exc = Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y, points=EXC.points)
-    nb = 3
-
-    def feedback(o):
-        x = np.array([o[f"bearing{k + 1}_x"], o[f"bearing{k + 1}_y"]])
-        v = np.array([o[f"bearing{k + 1}_vx"], o[f"bearing{k + 1}_vy"]])
-        f = -(kk @ x + cc @ v)
-        u = np.zeros(6 * nb)
-        u[6 * k:6 * k + 2] = f
-        return u
-
-    with np.errstate(over="ignore", invalid="ignore"):
-        try:
-            run = drive(stepper_cls, key, exc, h=h, t_end=DETACH["t_end"], profile=prof,
-                        detached=(k,), feedback=feedback)
-        except StepError:    # the C step refuses non-finite inputs: the loop diverged
-            return math.inf
-    if not np.all(np.isfinite(run.channels)):
-        return math.inf
-    ref = detached_reference(key)[1]
-    names = [n for n in run.names if n.startswith("probe") or n.startswith(("bearing1_f",
-                                                                           "bearing2_f"))]
-    return compare(run, ref, channels=names, every=int(round(h / 1e-4)))
-
-
-def case_linearised(stepper_cls, h=1e-3, key_fmu="three_k7e5", key_true="three_k1e6"):
-    """A stiff external bearing kept inside the step at a linearisation (the rotor of
-    ``key_fmu``, bearing 3 attached), the master feeding only the remainder
-    f = -((k_true - k_lin) x + (c_true - c_lin) v) through the force inputs, against the
-    monolithic reference of ``key_true``; run-up from rest at 500 Hz/s."""
-    prof = detached_profile()
-    k = DETACH["k"]
-    k_lin, c_lin = system(key_fmu).rotor.bearings[k].coefficients(0.0)
-    k_true, c_true = system(key_true).rotor.bearings[k].coefficients(0.0)
-    dk, dc = k_true - k_lin, c_true - c_lin
-    exc = Excitation(ecc_x=EXC.ecc_x, ecc_y=EXC.ecc_y, points=EXC.points)
-    nb = 3
 
     def feedback(o):
         x = np.array([o[f"bearing{k + 1}_x"], o[f"bearing{k + 1}_y"]])
@@ -697,16 +657,36 @@ def case_linearised(stepper_cls, h=1e-3, key_fmu="three_k7e5", key_true="three_k
 
     with np.errstate(over="ignore", invalid="ignore"):
         try:
-            run = drive(stepper_cls, key_fmu, exc, h=h, t_end=DETACH["t_end"], profile=prof,
-                        feedback=feedback)
-        except StepError:
+            run = drive(stepper_cls, key_fmu, exc, h=h, t_end=DETACH["t_end"],
+                        profile=detached_profile(), detached=detached, feedback=feedback)
+        except StepError:    # the C step refuses non-finite inputs: the loop diverged
             return math.inf
     if not np.all(np.isfinite(run.channels)):
         return math.inf
-    ref = detached_reference(key_true)[1]
+    ref = detached_reference(key_ref)[1]
     names = [n for n in run.names if n.startswith("probe") or n.startswith(("bearing1_f",
                                                                            "bearing2_f"))]
     return compare(run, ref, channels=names, every=int(round(h / 1e-4)))
+
+
+def case_detached(stepper_cls, h=1e-4, key="three"):
+    """Bearing 3 detached, its force closed by the master from the journal outputs
+    (f = -(k x + c v), held over the step), run-up from rest at 500 Hz/s.  ``key``: the
+    rotor (``three``: the third bearing as the others, 8000 N/m; ``three_k<N/m>``: stiffer).
+    A run that blows up returns inf."""
+    kk, cc = system(key).rotor.bearings[DETACH["k"]].coefficients(0.0)
+    return _external_loop(stepper_cls, key, key, h, kk, cc, (DETACH["k"],))
+
+
+def case_linearised(stepper_cls, h=1e-3, key_fmu="three_k7e5", key_true="three_k1e6"):
+    """A stiff external bearing kept inside the step at a linearisation (the rotor of
+    ``key_fmu``, bearing 3 attached), the master feeding only the remainder
+    f = -((k_true - k_lin) x + (c_true - c_lin) v) through the force inputs, against the
+    monolithic reference of ``key_true``; run-up from rest at 500 Hz/s."""
+    k = DETACH["k"]
+    k_lin, c_lin = system(key_fmu).rotor.bearings[k].coefficients(0.0)
+    k_true, c_true = system(key_true).rotor.bearings[k].coefficients(0.0)
+    return _external_loop(stepper_cls, key_fmu, key_true, h, k_true - k_lin, c_true - c_lin, ())
 
 
 PEDESTAL = dict(mass=50.0, zeta=0.02, bearing=5e6, rate=TWO_PI * 1000.0, w1=TWO_PI * 150.0,

@@ -648,6 +648,18 @@ static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
     }
 }
 
+/* The high-mode rows of a table entry: Rf g and Rf M x at the output dofs (2 nod). */
+static void hi_rows(rs_instance *in, const cplx *g, const cplx *x2, cplx *out) {
+    const rs_model *m = in->m;
+    int nd = m->nd;
+    cplx *x = in->wx, *gw = in->wy, *yw = in->wy + m->r;
+    memcpy(x, g, (size_t)nd * sizeof(cplx));
+    rf_rows(in, x, out, gw, yw);
+    for (int i = 0; i < nd; ++i) x[i] = 0;
+    bmv(m->M, nd, m->kl, 1.0, x2, x);
+    rf_rows(in, x, out + in->nod, gw, yw);
+}
+
 static size_t x_entry_size(const rs_instance *in) {
     size_t r = (size_t)in->m->r;
     return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod;
@@ -730,15 +742,7 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     }
     /* the static high-mode response to the sweep load at the output dofs:
      * Rf (i Fu + ...) and Rf M X0_WW (the modes above the cutoff follow it quasi-statically) */
-    {
-        cplx *hi = rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r;
-        cplx *x = in->wx, *gw = in->wy, *yw = in->wy + r;
-        memcpy(x, g, (size_t)nd * sizeof(cplx));
-        rf_rows(in, x, hi, gw, yw);
-        for (int i = 0; i < nd; ++i) x[i] = 0;
-        bmv(m->M, nd, kl, 1.0, x0ww, x);
-        rf_rows(in, x, hi + in->nod, gw, yw);
-    }
+    hi_rows(in, g, x0ww, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r);
     /* Q1_W = Phi^T (3 i M X0W + G X0W + (2 i W M + C + W G) X0WW + Ka X0W) */
     for (int i = 0; i < nd; ++i) g[i] = 0;
     bmv(m->M, nd, kl, 3 * I, x0w, g);
@@ -752,16 +756,10 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
         for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
         q1w[k] = s;
     }
-    {   /* speed derivatives of the high-mode rows: Rf g_W (g_W the Q1_W vector above) and
-         * Rf M X0_WWW, for their Hermite interpolation */
-        cplx *hiw = rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r + 2 * (size_t)in->nod;
-        cplx *x = in->wx, *gw = in->wy, *yw = in->wy + r;
-        memcpy(x, g, (size_t)nd * sizeof(cplx));
-        rf_rows(in, x, hiw, gw, yw);
-        for (int i = 0; i < nd; ++i) x[i] = 0;
-        bmv(m->M, nd, kl, 1.0, x0www, x);
-        rf_rows(in, x, hiw + in->nod, gw, yw);
-    }
+    /* their speed derivatives, Rf g_W (g_W the Q1_W vector above) and Rf M X0_WWW, for
+     * their Hermite interpolation */
+    hi_rows(in, g, x0www, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r +
+            2 * (size_t)in->nod);
     /* reduced resolvent and its derivative R_W = -R Dr_W R, Dr_W = -2 W I + i (Cr + 2 W Gr) */
     cplx *R = in->wRc + 2 * (size_t)r * r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
     if (reduced_resolvent(in, W, W, R) != RS_OK) return RS_ERROR;
