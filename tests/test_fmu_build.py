@@ -187,6 +187,22 @@ def test_too_many_probes_is_refused(tmp_path):
     assert not (tmp_path / "m.fmu").exists()
 
 
+def test_speed_dependent_bearings_are_refused_by_name(tmp_path):
+    """The C step takes constant bearing coefficients: a rotor with a bearing table over speed
+    (fluid-film coefficients) is refused with one message naming the bearing, for both kinds."""
+    text = (ROOT / "models" / "deepthikumar2013.toml").read_text()
+    old = 'name = "top"\nkxx_n_m = 1500.0\n'
+    assert old in text
+    path = tmp_path / "table.toml"
+    path.write_text(text.replace(old, 'name = "top"\nspeed_hz = [0.0, 100.0]\n'
+                                      'kxx_n_m = [1500.0, 3000.0]\n'))
+    for kind in ("python", "native"):
+        res = rotorbal("fmu", "build", path, "--kind", kind, "--out", tmp_path / "t.fmu")
+        assert res.returncode == 2, res.stderr
+        assert "['top']" in res.stderr and "speed-dependent" in res.stderr, res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table.toml"]
+
+
 @pytest.mark.parametrize("which", ["uniform_shaft", "user"])
 def test_any_rotor_builds_and_runs(tmp_path, user_model, which):
     """The interface follows the model; the run equals the C step driven directly."""

@@ -87,6 +87,7 @@ def prepare(model, workdir: Path, *, cutoff_hz: float = 3000.0,
     FMUBuildError
         Unknown or invalid model, counts beyond the interface limits, bad options.
     """
+    from rotorfe.exceptions import ExportError
     from rotorfe.interface import InterfaceError
     options = build_options(cutoff_hz=cutoff_hz, shaft_damping_ratio=shaft_damping_ratio,
                             n_unbalance=n_unbalance)
@@ -95,7 +96,10 @@ def prepare(model, workdir: Path, *, cutoff_hz: float = 3000.0,
         iface = interface_for(rotor, n_unbalance=options["n_unbalance"])
     except InterfaceError as exc:
         raise FMUBuildError(str(exc)) from None
-    model_file = export_model_data(rotor, Path(workdir) / MODEL_FILE, **options)
+    try:
+        model_file = export_model_data(rotor, Path(workdir) / MODEL_FILE, **options)
+    except ExportError as exc:
+        raise FMUBuildError(f"model {str(model)!r}: {exc}") from None
     model_json = model_definition_json(rotor, options)
     model_sha = hashlib.sha256(model_json.encode()).hexdigest()
     data_sha = file_sha256(model_file)

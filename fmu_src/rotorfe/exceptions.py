@@ -49,6 +49,10 @@ class ForcingError(RotorError, ValueError):
     """A forcing definition (unbalance, eccentricity, bow) is invalid."""
 
 
+class ExportError(RotorError, ValueError):
+    """A model or an export option the C step cannot take (rotorfe.export)."""
+
+
 class NearCriticalWarning(UserWarning):
     """A synchronous response was solved where the dynamic stiffness is nearly singular
     (condition number beyond :data:`rotorfe.harmonic.COND_WARN`): at or next to an undamped

@@ -58,7 +58,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 
 from .assembly import RotorSystem
-from .exceptions import RotorError
+from .exceptions import ExportError  # noqa: F401 (re-exported: rotorfe.export.ExportError)
 from .eccentricity import eccentricity_force_matrices
 from .forcing import Excitation, bow_shape
 from .model import Damping, Rotor
@@ -66,10 +66,6 @@ from .model import Damping, Rotor
 MAGIC = b"RSMODEL1"
 N_POLY = 6          # polynomial coefficients z^0..z^5 (RS_N_POLY in rotorstep.h)
 TWO_PI = 2.0 * math.pi
-
-
-class ExportError(RotorError, ValueError):
-    """A model or an export option the C step cannot take."""
 
 
 def _system(system_or_model, shaft_damping_ratio: float) -> RotorSystem:
@@ -225,8 +221,11 @@ def model_arrays(system_or_model, *, cutoff_hz: float = 3000.0,
     rotor = system.rotor
     dep = [b.name or str(b.node) for b in rotor.bearings if b.speed_dependent]
     if dep:
-        raise ExportError(f"bearings {dep}: speed-dependent bearing tables are not supported "
-                          "by the C step yet; expected constant coefficients")
+        nodes = [b.node for b in rotor.bearings if b.speed_dependent]
+        raise ExportError(f"bearings {dep} (nodes {nodes}): speed-dependent bearing tables "
+                          "(speed_hz with coefficient lists) are not supported by the C step; "
+                          "expected constant coefficients (modal, campbell, response and "
+                          "balance take such rotors)")
     phi, omega = reduced_basis(system, cutoff_hz)
     half_width = resonance_half_width(system, phi, max_speed)
     if speed_step is None:
