@@ -123,7 +123,8 @@ def test_steady_state_anywhere_between_table_points_is_the_harmonic_solution(sys
         out = run(make_step(model_file, library), t, np.full(t.size, w))
         expected = np.real(q[dofs][None, :] * np.exp(1j * w * t)[:, None])
         for p in range(0, len(dofs), 2):   # each probe relative to its own amplitude
-            err = np.max(np.abs(out[:, p:p + 2] - expected[:, p:p + 2])) / np.max(np.abs(q[dofs[p:p + 2]]))
+            amp = np.max(np.abs(q[dofs[p:p + 2]]))
+            err = np.max(np.abs(out[:, p:p + 2] - expected[:, p:p + 2])) / amp
             worst = max(worst, err)
     assert worst < 1e-5, worst
 

@@ -224,8 +224,8 @@ def model_arrays(system_or_model, *, cutoff_hz: float = 3000.0,
         nodes = [b.node for b in rotor.bearings if b.speed_dependent]
         raise ExportError(f"bearings {dep} (nodes {nodes}): speed-dependent bearing tables "
                           "(speed_hz with coefficient lists) are not supported by the C step; "
-                          "expected constant coefficients (modal, campbell, response, identify and "
-                          "correct take such rotors)")
+                          "expected constant coefficients (modal, campbell, response, identify "
+                          "and correct take such rotors)")
     phi, omega = reduced_basis(system, cutoff_hz)
     half_width = resonance_half_width(system, phi, max_speed)
     if speed_step is None:
