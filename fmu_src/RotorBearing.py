@@ -1,55 +1,20 @@
-"""RotorBearing: the pythonfmu slave of the RotorBearing FMU (resources/RotorBearing.py).
+"""RotorBearing: the slave module of the RotorBearing FMU (resources/RotorBearing.py).
 
-The FMU's C front end (binaries/<platform>/RotorBearing.so, fmu_src/shim) owns the C step
-instance and every variable value and serves get/set, input derivatives, FMU state and the
-FMI state machine.  This slave steps it: pythonfmu's export library calls :meth:`do_step`,
-which advances the C step through the front end's ``rotorbearing_step`` (ctypes).  The slave
-finds its front-end instance with ``rotorbearing_attach()`` while it is being constructed.
+pythonfmu 0.7 imports this module once, then, for every instance, executes its source again
+with the module's dict as globals and a fresh dict as locals, to find the Fmi2Slave subclass
+among the names it binds; it keeps a list referencing every class found there, and it
+releases the module's dict once more than it acquired it (``Py_DECREF`` of the borrowed
+``PyModule_GetDict``).  So:
 
-Runs on a bare CPython 3.11: it needs only the standard library and the pure-Python part of
-pythonfmu, which the FMU carries in resources/pythonfmu.
+* the class lives in its own module, ``rotorbearing_slave`` (imported once, cached): each
+  instance re-binds the same class instead of leaving a new copy behind (56 classes alive
+  after 55 instances when the class was defined here, 8-17 KB per instance);
+* each execution keeps one reference to the module's dict (``KEPT_GLOBALS``), which balances
+  the extra release (with the class defined here, its new functions' ``__globals__`` did
+  that by accident; without either, the dict is freed under the live module).
 """
 
-from __future__ import annotations
+import rotorbearing_slave as _slave
 
-import ctypes
-from pathlib import Path
-
-from pythonfmu import Fmi2Slave
-
-_BINARY = {"linux": "linux64/RotorBearing.so"}
-
-
-def _front_end(resources: str) -> ctypes.CDLL:
-    """The front-end library of the FMU whose resources folder is ``resources`` (loaded by
-    the host already: the same handle).  Found from the instance's resources, not from this
-    module's file: a process imports this module once, whichever FMU came first."""
-    import sys
-    rel = next((v for k, v in _BINARY.items() if sys.platform.startswith(k)), None)
-    if rel is None:
-        raise RuntimeError(f"RotorBearing: no front end for platform {sys.platform!r}")
-    lib = ctypes.CDLL(str(Path(resources).resolve().parent / "binaries" / rel))
-    lib.rotorbearing_attach.restype = ctypes.c_void_p
-    lib.rotorbearing_attach.argtypes = []
-    lib.rotorbearing_step.restype = ctypes.c_int
-    lib.rotorbearing_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double]
-    return lib
-
-
-class RotorBearing(Fmi2Slave):
-    """Steps the C rotor-bearing step owned by the FMU's C front end."""
-
-    author = "rotorbal"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        lib = _front_end(self.resources or str(Path(__file__).parent))
-        self._handle = lib.rotorbearing_attach()
-        if not self._handle:
-            raise RuntimeError("RotorBearing: this slave runs only under the FMU's C front "
-                               "end (binaries/<platform>/RotorBearing.so)")
-        self._step = lib.rotorbearing_step
-
-    def do_step(self, current_time, step_size):
-        # The front end logs a failed step (with the step's message) and returns fmi2Error.
-        return self._step(self._handle, current_time, step_size) == 0
+RotorBearing = _slave.RotorBearing
+_slave.KEPT_GLOBALS.append(globals())

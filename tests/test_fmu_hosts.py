@@ -177,3 +177,48 @@ def test_many_short_processes_all_exit_cleanly(checks, unzipped, fmu, tmp_path):
         results = list(pool.map(c_host, range(50))) + list(pool.map(fmpy_proc, range(50)))
     bad = [r for r in results if r[:2] != (0, "0")]
     assert not bad, bad[:3]
+
+
+_MANY_INSTANCES = r"""
+import gc, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, n = sys.argv[1], int(sys.argv[2])
+d = extract(fmu)
+md = read_model_description(d)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+outs = []
+for k in range(n):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, instanceName=f"i{k}",
+                  modelIdentifier=md.coSimulation.modelIdentifier)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr["ecc_x_0"]], [2e-5])
+    s.exitInitializationMode()
+    s.setReal([vr["speed"]], [600.0])
+    for j in range(20):
+        s.doStep(j * 1e-3, 1e-3)
+    outs.append(s.getReal([vr["probe1_x"]])[0])
+    s.terminate()
+    s.freeInstance()
+gc.collect()
+classes = sum(1 for o in gc.get_objects() if isinstance(o, type) and o.__name__ == "RotorBearing")
+mod = sys.modules["RotorBearing"]
+print(classes, mod.RotorBearing.__name__, len(set(outs)), outs[0])
+"""
+
+
+def test_many_instances_in_one_process_share_one_slave_class(fmu, tmp_path):
+    """pythonfmu 0.7 re-executes the slave module per instance (fmu_src/RotorBearing.py says
+    how this is kept from leaking a class per instance and from freeing the module's dict):
+    40 instances one after another in one process, one RotorBearing class alive, the module
+    intact, every instance computing the same response."""
+    script = tmp_path / "many.py"
+    script.write_text(_MANY_INSTANCES)
+    res = subprocess.run([sys.executable, str(script), str(fmu), "40"], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    classes, name, distinct, first = res.stdout.split()
+    assert (int(classes), name, int(distinct)) == (1, "RotorBearing", 1), res.stdout
+    assert float(first) != 0.0

@@ -8,7 +8,8 @@ Contents of the FMU (README "The pythonfmu FMU"):
   fmu_src/step) found next to it through ``$ORIGIN``;
 - ``binaries/linux64/RotorBearing_pythonfmu.so``: pythonfmu's export library, which runs the
   Python slave;
-- ``resources/RotorBearing.py`` (the slave), ``resources/pythonfmu/`` (the pure-Python part
+- ``resources/RotorBearing.py`` and ``rotorbearing_slave.py`` (the slave module and its class),
+  ``resources/pythonfmu/`` (the pure-Python part
   of pythonfmu, so the target needs no packages), ``resources/model.rsm`` (the exported model
   data), ``resources/model.json`` (the model definition and build options),
   ``resources/interface.json`` and ``resources/build.json`` (the build record).
@@ -34,7 +35,8 @@ from .model_description import description_text, model_description
 from .record import FMUBuildError, prepare, record_json
 
 FMU_SRC = Path(__file__).resolve().parents[1]
-SLAVE = FMU_SRC / "RotorBearing.py"
+SLAVE = FMU_SRC / "RotorBearing.py"              # the slave module pythonfmu loads
+SLAVE_CLASS = FMU_SRC / "rotorbearing_slave.py"  # the class it names (see that module)
 SHIM = FMU_SRC / "shim" / "rotorbearing_shim.c"
 FSM = FMU_SRC / "fmi" / "fmi2_states.c"
 STEP_DIR = FMU_SRC / "step"
@@ -160,6 +162,7 @@ def build_python_fmu(model, *, out, fmi_version: int = 2, platforms=("linux64",)
                 z.write(step_lib, f"binaries/linux64/{step_lib.name}")
                 z.write(inner, f"binaries/linux64/{INNER}")
                 z.write(SLAVE, "resources/RotorBearing.py")
+                z.write(SLAVE_CLASS, "resources/rotorbearing_slave.py")
                 z.writestr("resources/slavemodule.txt", "RotorBearing")
                 z.write(prep.model_file, "resources/model.rsm")
                 z.writestr("resources/model.json", prep.model_json)

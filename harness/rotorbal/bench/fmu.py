@@ -13,6 +13,8 @@
   step, outputs read every step into a fixed-size buffer); resident memory after the first
   simulated minute and at the end.  Takes ~15 s per sample: run it with few repeats,
   ``rotorbal bench --only fmu_memory --repeats 1``.
+* ``fmu_instance_memory``: resident memory left behind per instance, 400 instances one after
+  another in one process (instantiate, initialise, 10 steps, free).
 """
 
 from __future__ import annotations
@@ -185,9 +187,30 @@ def _memory(fmu, minutes: float = 10.0) -> dict:
             "fmu_10min_sim_s_per_wall_s": n_total * STEP_S / wall}
 
 
+def _instance_memory(fmu, n: int = 400, warm: int = 5) -> dict:
+    """Resident memory left behind per instance: ``n`` instances one after another in this
+    process (instantiate, initialise, 10 steps, free), after ``warm`` first ones."""
+    d = str(extracted_fmu(fmu))
+
+    def once():
+        lean = _Lean(fmu, d)
+        lean.start(TWO_PI * 100.0)
+        lean.t, lean.n = 0.0, 0
+        lean.steps([TWO_PI * 100.0] * 10, np.empty((10, lean.n_real + lean.n_int)))
+        lean.close()
+
+    for _ in range(warm):
+        once()
+    r0 = _rss_mb()
+    for _ in range(n):
+        once()
+    return {"fmu_rss_kb_per_instance": (_rss_mb() - r0) * 1024.0 / n}
+
+
 def benchmarks():
     from rotorbal.fmu_access import default_fmu
     fmu = default_fmu()
     return [("fmu_runup", lambda: _runup(fmu)),
             ("fmu_simulate_fmu", lambda: _simulate_fmu(fmu)),
-            ("fmu_memory", lambda: _memory(fmu))]
+            ("fmu_memory", lambda: _memory(fmu)),
+            ("fmu_instance_memory", lambda: _instance_memory(fmu))]

@@ -9,6 +9,8 @@
   costs next to nothing): the FMI glue's cost per communication step (us, CPU).
 * ``native_fmpy_runup``: the same run-up through fmpy's ``FMU2Slave`` with preallocated
   buffers (``rotorbal.bench.fmu``'s lean master) on the FMI 2.0 native FMU.
+* ``native_instance_memory``: ``fmu_instance_memory`` on the FMI 2.0 native FMU (what fmpy's
+  own objects leave per instance, beside the pythonfmu FMU's figure).
 
 The FMUs are built once per process into a temporary folder (fmu_src/build/native.py).
 """
@@ -115,6 +117,11 @@ def _fmpy_runup() -> dict:
     return {"native_fmpy_" + k[len("fmu_"):]: v for k, v in res.items()}
 
 
+def _instance_memory() -> dict:
+    res = fmu_bench._instance_memory(_fmu(2))
+    return {"native_" + k[len("fmu_"):]: v for k, v in res.items()}
+
+
 def benchmarks():
     return [("native_host_runup", _host_both), ("native_fmpy_runup", _fmpy_runup),
-            ("native_glue_overhead", _glue)]
+            ("native_glue_overhead", _glue), ("native_instance_memory", _instance_memory)]
