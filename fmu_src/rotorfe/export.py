@@ -60,12 +60,17 @@ import scipy.sparse.linalg
 from .assembly import RotorSystem
 from .exceptions import RotorError
 from .eccentricity import eccentricity_force_matrices
+from .dofs import translation_dofs
 from .forcing import Excitation, bow_shape
 from .model import Damping, Rotor
 
 MAGIC = b"RSMODEL1"
 N_POLY = 6          # polynomial coefficients z^0..z^5 (RS_N_POLY in rotorstep.h)
 TWO_PI = 2.0 * math.pi
+AUTO = "auto"                 # cutoff_hz: follow the model (choose_cutoff)
+DEFAULT_CUTOFF_HZ = 3000.0    # the automatic cutoff's lowest value
+MAX_AUTO_CUTOFF_HZ = 30000.0  # ... and its highest
+HIGH_MODE_SHARE = 2e-3        # the accuracy bound of the step (0.2 % of a channel's peak)
 
 
 class ExportError(RotorError, ValueError):
@@ -87,36 +92,238 @@ def _system(system_or_model, shaft_damping_ratio: float) -> RotorSystem:
     return RotorSystem(rotor)
 
 
+def _modes_below(system: RotorSystem, f_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped non-rotating modes, mass-normalised, in increasing frequency: every mode
+    below ``f_hz`` and at least one above it when the model has one.
+
+    Returns ``(w2, phi)``: squared natural frequencies (rad^2/s^2) and shapes (ndof, k).
+    """
+    k0 = system.K(0.0)
+    k0 = 0.5 * (k0 + k0.T)
+    m = system.M
+    wc2 = (TWO_PI * f_hz) ** 2
+    n = k0.shape[0]
+    if n <= 200:
+        return scipy.linalg.eigh(k0, m)
+    # shift-invert Lanczos about 0 on the sparse (banded) matrices, enlarging the number
+    # of modes until one lies above f_hz
+    ks, ms = scipy.sparse.csc_matrix(k0), scipy.sparse.csc_matrix(m)
+    k = 16
+    while True:
+        k = min(k, n - 2)
+        w2, phi = scipy.sparse.linalg.eigsh(ks, k=k, M=ms, sigma=0.0, which="LM")
+        order = np.argsort(w2)
+        w2, phi = w2[order], phi[:, order]
+        if w2[-1] > wc2 or k >= n - 2:
+            break
+        k *= 2
+    # M-normalise (eigsh returns M-orthonormal vectors already; enforce it)
+    phi = phi / np.sqrt(np.einsum("ij,ij->j", phi, m @ phi))[None, :]
+    return w2, phi
+
+
 def reduced_basis(system: RotorSystem, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Mass-normalised undamped non-rotating modes below ``cutoff_hz`` (at least one).
 
     Returns ``(phi, omega)``: shape (ndof, r) and natural frequencies (rad/s).
     """
-    k0 = system.K(0.0)
-    k0 = 0.5 * (k0 + k0.T)
-    m = system.M
-    wc2 = (TWO_PI * cutoff_hz) ** 2
-    n = k0.shape[0]
-    if n <= 200:
-        w2, phi = scipy.linalg.eigh(k0, m)
-    else:
-        # shift-invert Lanczos about 0 on the sparse (banded) matrices, enlarging the number
-        # of modes until one lies above the cutoff
-        ks, ms = scipy.sparse.csc_matrix(k0), scipy.sparse.csc_matrix(m)
-        k = 16
-        while True:
-            k = min(k, n - 2)
-            w2, phi = scipy.sparse.linalg.eigsh(ks, k=k, M=ms, sigma=0.0, which="LM")
-            order = np.argsort(w2)
-            w2, phi = w2[order], phi[:, order]
-            if w2[-1] > wc2 or k >= n - 2:
-                break
-            k *= 2
-        # M-normalise (eigsh returns M-orthonormal vectors already; enforce it)
-        phi = phi / np.sqrt(np.einsum("ij,ij->j", phi, m @ phi))[None, :]
-    keep = max(int(np.sum(w2 < wc2)), 1)
+    w2, phi = _modes_below(system, cutoff_hz)
+    keep = max(int(np.sum(w2 < (TWO_PI * cutoff_hz) ** 2)), 1)
     omega = np.sqrt(np.clip(w2[:keep], 0.0, None))
     return phi[:, :keep], omega
+
+
+# --------------------------------------------------------------------------- the cutoff
+def output_rows(system: RotorSystem) -> tuple[list[int], list[str]]:
+    """The displacement rows the step outputs: every probe's and every journal's (u, v).
+
+    Returns ``(dofs, names)`` with names as in the interface (``probe<k>_x``,
+    ``bearing<k>_x``, ...).
+    """
+    dofs, names = [], []
+    for kind, items in (("probe", system.rotor.probes), ("bearing", system.rotor.bearings)):
+        for k, item in enumerate(items, start=1):
+            for axis, d in zip("xy", translation_dofs(item.node)):
+                dofs.append(d)
+                names.append(f"{kind}{k}_{axis}")
+    return dofs, names
+
+
+def criterion_loads(system: RotorSystem) -> np.ndarray:
+    """The loads of the cutoff criterion, columns of shape (ndof, nl): unit x and y forces at
+    every bearing node (external forces, base motion through the bearing, and the bearing
+    dampers' and the discs' share of the transient's own coupling forces act there) and the
+    eccentricity force shape of every unit polynomial coefficient in x and in y (the
+    unbalance loads the step forms; per unit W^2)."""
+    eye = np.eye(system.ndof)
+    cols = [eye[:, d] for b in system.rotor.bearings for d in translation_dofs(b.node)]
+    ex, ey = eccentricity_force_matrices(system, N_POLY - 1)   # as in _unit_shapes
+    return np.column_stack(cols + list(ex.T) + list(ey.T))
+
+
+def high_mode_share(system: RotorSystem, phi: np.ndarray, omega: np.ndarray,
+                    loads: np.ndarray | None = None, rows=None) -> np.ndarray:
+    """Per output row, the share of the static response to ``loads`` that the modes left
+    out of ``phi`` carry.
+
+    With the residual flexibility ``R = K^-1 - Phi diag(omega^-2) Phi^T`` (``K`` at rest,
+    bearings included), row ``o`` and the load columns ``F``:
+    ``|R F|_o / |K^-1 F|_o``, each the Euclidean norm over the load columns.
+
+    Parameters
+    ----------
+    system : RotorSystem
+    phi, omega : numpy.ndarray
+        Mass-normalised modes (ndof, r) and their natural frequencies (rad/s).
+    loads : numpy.ndarray, optional
+        Load columns (ndof, nl); default :func:`criterion_loads`.
+    rows : sequence of int, optional
+        DOF indices; default the probes' and journals' (:func:`output_rows`).
+
+    Returns
+    -------
+    numpy.ndarray
+        One share per row (0 where the row's static response is 0).
+    """
+    f = criterion_loads(system) if loads is None else np.asarray(loads, dtype=float)
+    if f.ndim == 1:
+        f = f[:, None]
+    rows = output_rows(system)[0] if rows is None else list(rows)
+    k0 = system.K(0.0)
+    static = scipy.linalg.solve(0.5 * (k0 + k0.T), f, assume_a="sym")[rows]
+    modal = phi[rows] @ ((phi.T @ f) / (omega ** 2)[:, None])
+    den = np.linalg.norm(static, axis=1)
+    return np.linalg.norm(static - modal, axis=1) / np.where(den > 0, den, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class CutoffChoice:
+    """The automatic cutoff (:func:`choose_cutoff`).
+
+    Attributes
+    ----------
+    cutoff_hz : float
+        The cutoff frequency (Hz); an explicit ``cutoff_hz`` of this value gives the same
+        modes.
+    n_modes : int
+        Modes below it.
+    share : float
+        Largest share (:func:`high_mode_share`) over the output rows at this cutoff.
+    row : str
+        The output row where it occurs.
+    met : bool
+        Whether ``share <= tol``.
+    """
+
+    cutoff_hz: float
+    n_modes: int
+    share: float
+    row: str
+    met: bool
+
+
+def _between(lo: float, hi: float) -> float:
+    """A cutoff strictly between two natural frequencies (Hz): their geometric mean, rounded
+    to 3 significant digits when that stays strictly between."""
+    c = math.sqrt(lo * hi)
+    r = float(f"{c:.3g}")
+    return r if lo * (1 + 1e-9) < r < hi * (1 - 1e-9) else c
+
+
+def choose_cutoff(system_or_model, *, min_hz: float = DEFAULT_CUTOFF_HZ,
+                  max_hz: float = MAX_AUTO_CUTOFF_HZ,
+                  tol: float = HIGH_MODE_SHARE) -> CutoffChoice:
+    """The lowest cutoff, at least ``min_hz``, at which the modes above it carry at most
+    ``tol`` of the static response of every output row (probes and journals) to the bearing-
+    node and unbalance loads (:func:`high_mode_share`, :func:`criterion_loads`).
+
+    Why this share: the step takes the static part of the modes above the cutoff exactly for
+    the external, base-motion and sweep loads; what truncation loses is their part of the
+    response to the transient's own damping and gyroscopic forces, which act through the
+    same points (the bearing dampers and discs).  That part is at most this share of the
+    rows' response to such loads, so a share within the accuracy bound (0.2 %) bounds the
+    error.  Candidate cutoffs lie between consecutive distinct natural frequencies (so a
+    doublet is kept whole).
+
+    When no cutoff below ``max_hz`` meets ``tol`` (e.g. journals on near-rigid supports,
+    whose static response lives in bearing modes far above), the cutoff is the lowest whose
+    share is at most twice the share with every mode below ``max_hz`` (modes that do not
+    reduce it are not worth their cost), with a RuntimeWarning.
+
+    Parameters
+    ----------
+    system_or_model : RotorSystem, Rotor or str
+    min_hz, max_hz : float
+        Range of the cutoff (Hz).
+    tol : float
+        Largest share of the modes above the cutoff.
+
+    Returns
+    -------
+    CutoffChoice
+    """
+    system = _system(system_or_model, 0.0)
+    names = output_rows(system)[1]
+    loads = criterion_loads(system)
+    w2, phi = _modes_below(system, min_hz)
+    omega = np.sqrt(np.clip(w2, 0.0, None))
+
+    def share(n):
+        s = high_mode_share(system, phi[:, :n], omega[:n], loads)
+        return float(s.max()), names[int(np.argmax(s))]
+
+    n0 = max(int(np.sum(omega < TWO_PI * min_hz)), 1)
+    s0, row0 = share(n0)
+    if s0 <= tol:       # the usual case: one share, no modes beyond min_hz needed
+        return CutoffChoice(float(min_hz), n0, s0, row0, True)
+    w2, phi = _modes_below(system, max_hz)
+    omega = np.sqrt(np.clip(w2, 0.0, None))
+    freq = omega / TWO_PI
+    tried = [(float(min_hz), n0, s0, row0)]
+    for n in range(n0 + 1, freq.size + 1):
+        if freq[n - 1] >= max_hz:
+            break
+        if n < freq.size and freq[n] - freq[n - 1] <= 1e-6 * freq[n]:
+            continue            # inside a doublet
+        upper = freq[n] if n < freq.size else 2.0 * freq[n - 1]
+        cut = min(_between(freq[n - 1], upper), float(max_hz))
+        tried.append((cut, n) + share(n))
+        if tried[-1][2] <= tol:
+            return CutoffChoice(*tried[-1], True)
+    best, best_row = tried[-1][2:]
+    cut, n, s, row = next(t for t in tried if t[2] <= 2.0 * best)
+    warnings.warn(f"{system.rotor.name}: no cutoff below {max_hz:g} Hz leaves the modes above "
+                  f"it at most {tol:g} of the static response of every output row (with every "
+                  f"mode below {max_hz:g} Hz they carry {best:.3g} at {best_row}); using "
+                  f"cutoff_hz={cut:g} ({n} modes, {s:.3g} at {row}): that channel's transient "
+                  "may be off by up to that share; pass cutoff_hz explicitly to choose",
+                  RuntimeWarning, stacklevel=2)
+    return CutoffChoice(cut, n, s, row, False)
+
+
+def resolve_cutoff(system_or_model, cutoff_hz) -> float:
+    """The cutoff frequency (Hz) an export uses: ``"auto"`` -> :func:`choose_cutoff`, a
+    number > 0 as given.
+
+    Raises
+    ------
+    ExportError
+        Neither ``"auto"`` nor a finite number > 0.
+    """
+    if _cutoff_problem(cutoff_hz):
+        raise ExportError(_cutoff_problem(cutoff_hz))
+    if isinstance(cutoff_hz, str):
+        return choose_cutoff(system_or_model).cutoff_hz
+    return float(cutoff_hz)
+
+
+def _cutoff_problem(cutoff_hz) -> str | None:
+    if isinstance(cutoff_hz, str) and cutoff_hz == AUTO:
+        return None
+    if isinstance(cutoff_hz, (int, float)) and not isinstance(cutoff_hz, bool) and (
+            math.isfinite(cutoff_hz) and cutoff_hz > 0):
+        return None
+    return f"cutoff_hz: expected {AUTO!r} or a finite number > 0, got {cutoff_hz!r}"
 
 
 def resonance_half_width(system: RotorSystem, phi: np.ndarray, max_speed: float,
@@ -194,7 +401,7 @@ def _unit_shapes(system: RotorSystem) -> dict[str, np.ndarray]:
     return out
 
 
-def model_arrays(system_or_model, *, cutoff_hz: float = 3000.0,
+def model_arrays(system_or_model, *, cutoff_hz: float | str = AUTO,
                  shaft_damping_ratio: float = 0.0, n_unbalance: int = 6,
                  speed_step: float | None = None, propagator_speed_step: float = 5.0,
                  max_speed: float = TWO_PI * 500.0) -> dict[str, np.ndarray]:
@@ -207,8 +414,9 @@ def model_arrays(system_or_model, *, cutoff_hz: float = 3000.0,
         bearings).
     """
     problems = []
-    for name, value in (("cutoff_hz", cutoff_hz),
-                        ("speed_step", 1.0 if speed_step is None else speed_step),
+    if _cutoff_problem(cutoff_hz):
+        problems.append(_cutoff_problem(cutoff_hz))
+    for name, value in (("speed_step", 1.0 if speed_step is None else speed_step),
                         ("propagator_speed_step", propagator_speed_step),
                         ("max_speed", max_speed)):
         if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
@@ -227,6 +435,7 @@ def model_arrays(system_or_model, *, cutoff_hz: float = 3000.0,
     if dep:
         raise ExportError(f"bearings {dep}: speed-dependent bearing tables are not supported "
                           "by the C step yet; expected constant coefficients")
+    cutoff_hz = resolve_cutoff(system, cutoff_hz)
     phi, omega = reduced_basis(system, cutoff_hz)
     half_width = resonance_half_width(system, phi, max_speed)
     if speed_step is None:
@@ -298,7 +507,7 @@ def decode(data: bytes) -> dict[str, np.ndarray]:
     return out
 
 
-def export_model(system_or_model, path, *, cutoff_hz: float = 3000.0,
+def export_model(system_or_model, path, *, cutoff_hz: float | str = AUTO,
                  shaft_damping_ratio: float = 0.0, n_unbalance: int = 6,
                  speed_step: float | None = None, propagator_speed_step: float = 5.0,
                  max_speed: float = TWO_PI * 500.0) -> Path:
@@ -310,8 +519,13 @@ def export_model(system_or_model, path, *, cutoff_hz: float = 3000.0,
         The rotor (a model name or TOML path is loaded with :func:`rotorfe.load_model`).
     path : path-like
         File to write (atomically: a complete file or none).
-    cutoff_hz : float
-        Undamped non-rotating modes below this frequency (Hz) carry the transient.
+    cutoff_hz : float or "auto"
+        Undamped non-rotating modes below this frequency (Hz) carry the transient; the
+        others respond quasi-statically.  ``"auto"`` (default): :func:`choose_cutoff`, at
+        least 3 kHz, raised until the modes above carry at most 0.2 % of the static
+        response of every probe and journal row to the bearing-node and unbalance loads
+        (a RuntimeWarning when no cutoff below 30 kHz does).  The file's ``options``
+        hold the number used.
     shaft_damping_ratio : float
         Modal damping ratio of the free-free shaft modes; 0 keeps the model's damping.
     n_unbalance : int
