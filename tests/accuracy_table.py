@@ -44,9 +44,16 @@ H_REF = 4e-5          # Newmark steps of the reference (and h/2, Richardson)
 
 
 # --------------------------------------------------------------------------- models
-def cutoff_of(key: str) -> float:
-    """The steppers' cutoff frequency (Hz): a key may end in ``@<Hz>`` (default 3000)."""
-    return float(key.split("@")[1]) if "@" in key else 3000.0
+def cutoff_of(key: str) -> float | None:
+    """The steppers' cutoff frequency (Hz) when a key ends in ``@<Hz>``; None: each
+    stepper's default (the C step's export: ``"auto"``, rotorfe.export.choose_cutoff;
+    rotorfe.transient: 3 kHz)."""
+    return float(key.split("@")[1]) if "@" in key else None
+
+
+def cutoff_options(key: str) -> dict:
+    """The ``cutoff_hz`` keyword of a key (none: the default)."""
+    return {} if cutoff_of(key) is None else {"cutoff_hz": cutoff_of(key)}
 
 
 @lru_cache(maxsize=None)
@@ -104,7 +111,7 @@ class BeforeStepper:
         sysm = system(key)
         self.nb = len(sysm.rotor.bearings)
         self.np_ = len(sysm.rotor.probes)
-        self.integ = RotorIntegrator(sysm, forcing_vectors(sysm, exc), cutoff_hz=cutoff_of(key))
+        self.integ = RotorIntegrator(sysm, forcing_vectors(sysm, exc), **cutoff_options(key))
         self.steady = start_steady
         all_names = _names(sysm)
         self.names = tuple(n for n in all_names if n.startswith("probe") or "_force_" in n)
@@ -141,7 +148,7 @@ def _exported(key: str) -> Path:
     if path is None:
         from rotorfe.export import export_model
         tmp = Path(tempfile.mkdtemp(prefix="rotorstep_acc_"))
-        path = export_model(system(key), tmp / "model.rsm", cutoff_hz=cutoff_of(key),
+        path = export_model(system(key), tmp / "model.rsm", **cutoff_options(key),
                             shaft_damping_ratio=0.0, n_unbalance=6)
         _EXPORTS[key] = path
     return path
@@ -530,11 +537,19 @@ def case_static(stepper_cls):
     return float(np.max(np.abs(got - want[None, :])) / np.max(np.abs(want)))
 
 
-def case_stiff(stepper_cls, stiffness, w0_hz=100.0, w1_hz=118.0, rate=100.0, cutoff_hz=3000.0):
+def case_stiff(stepper_cls, stiffness, w0_hz=100.0, w1_hz=118.0, rate=100.0, cutoff_hz=None,
+               journals=True):
     """100 Hz/s through the first critical of the stiff-bearing rotor (107..111 Hz: the
-    bending mode with nodes near the bearings, nearly undamped)."""
-    key = f"k{stiffness:g}" + ("" if cutoff_hz == 3000.0 else f"@{cutoff_hz:g}")
-    return case_runup(stepper_cls, rate, w0_hz, w1_hz, hold=0.0, key=key)
+    bending mode with nodes near the bearings, nearly undamped); ``cutoff_hz`` None: the
+    steppers' default.
+    Every channel the stepper shares with the reference: probes, journal displacements and
+    velocities, bearing forces (the journals of stiff bearings barely move: relative to their
+    own peak they are the strictest); ``journals=False``: probes and bearing forces."""
+    key = f"k{stiffness:g}" + ("" if cutoff_hz is None else f"@{cutoff_hz:g}")
+    prof, t_end, ref = ramp_reference(key, w0_hz, w1_hz, rate, 0.0)
+    run = drive(stepper_cls, key, EXC, h=1e-3, t_end=t_end, profile=prof)
+    return compare(run, ref, channels=[n for n in run.names if n in ref.names] if journals
+                   else None)
 
 
 @lru_cache(maxsize=None)
@@ -771,6 +786,13 @@ def case_pedestals(stepper_cls, kp, h=1e-3, constant=None, t_end=None, sequentia
 
 
 # --------------------------------------------------------------------------- the table
+def auto_cutoff(stiffness) -> str:
+    """The C step's default cutoff of a stiff-bearing variant, as a label suffix."""
+    from rotorfe.export import choose_cutoff
+    c = choose_cutoff(system(f"k{stiffness:g}"))
+    return f"; after: cutoff {c.cutoff_hz:g} Hz, {c.n_modes} modes"
+
+
 def rows():
     """(case label, tolerance text, function(stepper_cls) -> figure text)."""
     pct = lambda x: f"{100 * x:.3g} %"          # noqa: E731
@@ -803,12 +825,14 @@ def rows():
          lambda s: pct(case_force_500(s))),
         ("static deflection under constant forces", "1e-7 (rounding: cond K)",
          lambda s: f"{case_static(s):.2g}"),
-        ("5e6 N/m bearings, 100 Hz/s, 100 -> 118 Hz (critical 107 Hz)", "0.2 %",
-         lambda s: pct(case_stiff(s, 5e6))),
-        ("5e7 N/m bearings, 100 Hz/s (critical 111 Hz)", "0.2 %", lambda s: pct(case_stiff(s, 5e7))),
-        ("5e8 N/m bearings, 100 Hz/s (critical 111.4 Hz)", "0.2 %", lambda s: pct(case_stiff(s, 5e8))),
-        ("5e8 N/m bearings, 100 Hz/s, cutoff 10 kHz", "0.2 %",
-         lambda s: pct(case_stiff(s, 5e8, cutoff_hz=1e4))),
+        (f"5e6 N/m bearings, 100 Hz/s, 100 -> 118 Hz (critical 107 Hz){auto_cutoff(5e6)}",
+         "0.2 %", lambda s: pct(case_stiff(s, 5e6))),
+        (f"5e7 N/m bearings, 100 Hz/s (critical 111 Hz){auto_cutoff(5e7)}", "0.2 %",
+         lambda s: pct(case_stiff(s, 5e7))),
+        (f"5e8 N/m bearings, 100 Hz/s (critical 111.4 Hz){auto_cutoff(5e8)}", "0.2 %",
+         lambda s: pct(case_stiff(s, 5e8))),
+        ("5e8 N/m bearings, 100 Hz/s, cutoff 3 kHz (the former default)", "n/a",
+         lambda s: pct(case_stiff(s, 5e8, cutoff_hz=3000.0))),
         ("5e6 N/m bearings, 1000 Hz/s from rest, 0 -> 150 Hz", "0.2 %",
          lambda s: pct(case_rest_runup(s))),
         ("moving bearing bases (50 / 30 Hz) with derivatives", "0.5 %",

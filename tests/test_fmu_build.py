@@ -210,7 +210,7 @@ def test_any_rotor_builds_and_runs(tmp_path, user_model, which):
         for _ in range(50):
             f.step(1e-3, w)
             rows.append(f.slave.getReal(vrs))
-    export_model_data(rotor, tmp_path / "m.rsm", cutoff_hz=3000.0, shaft_damping_ratio=0.0,
+    export_model_data(rotor, tmp_path / "m.rsm", cutoff_hz="auto", shaft_damping_ratio=0.0,
                       n_unbalance=6)
     s = Step(tmp_path / "m.rsm")
     for k, v in params.items():

@@ -409,14 +409,19 @@ def test_export_warns_about_a_resonance_the_tables_cannot_resolve(tmp_path):
 
 
 @pytest.mark.parametrize("stiffness, cutoff_hz, channels, tol", [
-    (5e6, 3000.0, "all", 2e-3), (5e8, 3000.0, "midshaft", 2e-3), (5e8, 10000.0, "all", 5e-3)])
+    (5e6, "auto", "all", 2e-3), (5e8, 3000.0, "midshaft", 2e-3), (5e8, "auto", "all", 5e-3)])
 def test_stiff_bearings_through_a_nearly_undamped_critical(tmp_path, library, stiffness,
                                                             cutoff_hz, channels, tol):
     """5e6 / 5e8 N/m bearings: the first bending mode has a half-power half-width of 0.14 /
     1.5e-5 rad/s; a 100 Hz/s run-up through its critical speeds within 0.2 % of the peak of
-    each channel (on 5e8 N/m bearings the journal channels - probes 1 and 5 sit at the
-    bearings - need the modes up to 10 kHz, and reach 0.33 % there (the journal velocities);
-    at 3 kHz the mid-shaft probes 2-4 are checked)."""
+    each channel (probes, journals, bearing forces) at the export's default cutoff ("auto":
+    on 5e8 N/m bearings it keeps the bearing modes that the journal channels - probes 1 and
+    5 sit at the bearings - need); with an explicit 3 kHz the mid-shaft probes 2-4 still
+    are.  On 5e8 N/m bearings the bound is 0.5 %: this test's 20 us Newmark reference is
+    itself 0.33 % off its Richardson-extrapolated value (10 / 5 us) on the journal
+    velocities, and the step 0.34 % off it at any cutoff from 10 to 30 kHz (tests/
+    test_step_accuracy.py checks the 5e8 N/m run-up at 0.2 % on every channel against the
+    Richardson reference)."""
     system = ri.deepthikumar_with_bearings(stiffness)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -349,7 +349,7 @@ def compile_binary(plan, fmi_version: int, platform: str, table_c: Path, out: Pa
 
 # ------------------------------------------------------------------------------ build
 def build_native_fmu(model, *, fmi_version: int = 2, platforms=("linux64",), out,
-                     cutoff_hz: float = 3000.0, shaft_damping_ratio: float = 0.0,
+                     cutoff_hz: float | str = "auto", shaft_damping_ratio: float = 0.0,
                      n_unbalance: int = rif.DEFAULT_UNBALANCE_SLOTS) -> Path:
     """Build a native co-simulation FMU.
 
@@ -362,7 +362,8 @@ def build_native_fmu(model, *, fmi_version: int = 2, platforms=("linux64",), out
     out : path-like
         The .fmu to write (atomically).
     cutoff_hz, shaft_damping_ratio, n_unbalance
-        Rotor model-data export options (rotorfe.export); ignored for the pedestal.
+        Rotor model-data export options (rotorfe.export; ``cutoff_hz="auto"`` follows the
+        model: rotorfe.export.choose_cutoff); ignored for the pedestal.
 
     Returns
     -------

@@ -103,7 +103,7 @@ def compile_front_end(tmp: Path, header: str, *, cc: str) -> tuple[Path, Path]:
 
 
 def build_python_fmu(model, *, out, fmi_version: int = 2, platforms=("linux64",),
-                     cutoff_hz: float = 3000.0, shaft_damping_ratio: float = 0.0,
+                     cutoff_hz: float | str = "auto", shaft_damping_ratio: float = 0.0,
                      n_unbalance: int = 6, cc: str = "gcc") -> Path:
     """Build the pythonfmu FMU of ``model`` at ``out``.
 
@@ -118,7 +118,8 @@ def build_python_fmu(model, *, out, fmi_version: int = 2, platforms=("linux64",)
     platforms : sequence of str
         ``("linux64",)``: pythonfmu's export library ships for linux64 here.
     cutoff_hz, shaft_damping_ratio, n_unbalance :
-        Export options: modes below ``cutoff_hz`` (Hz) are integrated in time; the shaft's
+        Export options: modes below ``cutoff_hz`` (Hz; ``"auto"``: follow the model,
+        :func:`rotorfe.export.choose_cutoff`) are integrated in time; the shaft's
         modal damping ratio (-, 0 keeps the model file's damping); point-unbalance slots.
     cc : str
         C compiler.

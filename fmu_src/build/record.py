@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,11 +51,14 @@ class Prepared:
         return self.record["options"]
 
 
-def build_options(*, cutoff_hz: float, shaft_damping_ratio: float, n_unbalance: int) -> dict:
-    """The export options, checked (FMUBuildError naming the option)."""
+def build_options(*, cutoff_hz: float | str, shaft_damping_ratio: float,
+                  n_unbalance: int) -> dict:
+    """The export options, checked (FMUBuildError naming the option); ``cutoff_hz`` may be
+    ``"auto"`` (:func:`rotorfe.export.choose_cutoff`; :func:`prepare` records the number)."""
+    from rotorfe.export import cutoff_problem
     problems = []
-    if not (isinstance(cutoff_hz, (int, float)) and math.isfinite(cutoff_hz) and cutoff_hz > 0):
-        problems.append(f"cutoff_hz: expected a frequency > 0 Hz, got {cutoff_hz!r}")
+    if cutoff_problem(cutoff_hz):
+        problems.append(cutoff_problem(cutoff_hz))
     if not (isinstance(shaft_damping_ratio, (int, float)) and 0 <= shaft_damping_ratio < 1):
         problems.append(f"shaft_damping_ratio: expected 0 <= ratio < 1, got "
                         f"{shaft_damping_ratio!r}")
@@ -64,7 +66,8 @@ def build_options(*, cutoff_hz: float, shaft_damping_ratio: float, n_unbalance: 
         problems.append(f"n_unbalance: expected a whole number >= 1, got {n_unbalance!r}")
     if problems:
         raise FMUBuildError("; ".join(problems))
-    return {"cutoff_hz": float(cutoff_hz), "shaft_damping_ratio": float(shaft_damping_ratio),
+    return {"cutoff_hz": cutoff_hz if isinstance(cutoff_hz, str) else float(cutoff_hz),
+            "shaft_damping_ratio": float(shaft_damping_ratio),
             "n_unbalance": int(n_unbalance)}
 
 
@@ -77,7 +80,7 @@ def load_rotor(model):
         raise FMUBuildError(f"model {str(model)!r}: {exc}") from None
 
 
-def prepare(model, workdir: Path, *, cutoff_hz: float = 3000.0,
+def prepare(model, workdir: Path, *, cutoff_hz: float | str = "auto",
             shaft_damping_ratio: float = 0.0,
             n_unbalance: int = DEFAULT_UNBALANCE_SLOTS) -> Prepared:
     """Load, check and export ``model`` into ``workdir``; the interface, hashes and GUID.
@@ -91,6 +94,10 @@ def prepare(model, workdir: Path, *, cutoff_hz: float = 3000.0,
     options = build_options(cutoff_hz=cutoff_hz, shaft_damping_ratio=shaft_damping_ratio,
                             n_unbalance=n_unbalance)
     rotor = load_rotor(model)
+    from rotorfe.export import resolve_cutoff
+    # the record, the description and the hashes hold the cutoff used ("auto" resolved), so
+    # the same build with that number gives the same FMU
+    options["cutoff_hz"] = resolve_cutoff(rotor, options["cutoff_hz"])
     try:
         iface = interface_for(rotor, n_unbalance=options["n_unbalance"])
     except InterfaceError as exc:

@@ -310,14 +310,15 @@ def resolve_cutoff(system_or_model, cutoff_hz) -> float:
     ExportError
         Neither ``"auto"`` nor a finite number > 0.
     """
-    if _cutoff_problem(cutoff_hz):
-        raise ExportError(_cutoff_problem(cutoff_hz))
+    if cutoff_problem(cutoff_hz):
+        raise ExportError(cutoff_problem(cutoff_hz))
     if isinstance(cutoff_hz, str):
         return choose_cutoff(system_or_model).cutoff_hz
     return float(cutoff_hz)
 
 
-def _cutoff_problem(cutoff_hz) -> str | None:
+def cutoff_problem(cutoff_hz) -> str | None:
+    """What is wrong with a ``cutoff_hz`` option (None: ``"auto"`` or a finite number > 0)."""
     if isinstance(cutoff_hz, str) and cutoff_hz == AUTO:
         return None
     if isinstance(cutoff_hz, (int, float)) and not isinstance(cutoff_hz, bool) and (
@@ -414,8 +415,8 @@ def model_arrays(system_or_model, *, cutoff_hz: float | str = AUTO,
         bearings).
     """
     problems = []
-    if _cutoff_problem(cutoff_hz):
-        problems.append(_cutoff_problem(cutoff_hz))
+    if cutoff_problem(cutoff_hz):
+        problems.append(cutoff_problem(cutoff_hz))
     for name, value in (("speed_step", 1.0 if speed_step is None else speed_step),
                         ("propagator_speed_step", propagator_speed_step),
                         ("max_speed", max_speed)):

@@ -9,6 +9,11 @@ from pathlib import Path
 _PACKAGE = "rotorbal_fmu_build"
 
 
+def cutoff_hz(text: str):
+    """``--cutoff-hz``: "auto" or a number (checked by the build)."""
+    return text if text == "auto" else float(text)
+
+
 def register(sub) -> None:
     p = sub.add_parser("fmu", help="FMU builds of a rotor model")
     fsub = p.add_subparsers(dest="fmu_command", metavar="ACTION")
@@ -22,8 +27,11 @@ def register(sub) -> None:
     b.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     b.add_argument("--platform", default="linux64",
                    help="comma-separated platforms: linux64, win64 (default linux64)")
-    b.add_argument("--cutoff-hz", type=float, default=3000.0,
-                   help="modes below this frequency are integrated in time (Hz, default 3000)")
+    b.add_argument("--cutoff-hz", type=cutoff_hz, default="auto",
+                   help="modes below this frequency are integrated in time (Hz), the others "
+                        "respond quasi-statically; default auto: at least 3000, raised until "
+                        "the modes above carry at most 0.2 %% of the probes' and journals' "
+                        "static response (rotorfe.export.choose_cutoff)")
     b.add_argument("--shaft-damping-ratio", type=float, default=0.0,
                    help="modal damping ratio of the free-free shaft modes (-, default 0: the "
                         "model file's damping)")
