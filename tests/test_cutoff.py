@@ -71,16 +71,32 @@ def test_share_equals_the_sum_over_the_dropped_modes(stiffness, cutoff_hz):
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6)
 
 
-def test_the_bundled_rotor_keeps_its_3_khz_modes(tmp_path):
-    """deepthikumar2013: the default export is the explicit 3 kHz export, byte for byte
-    (the same 14 modes, so no figure of the default FMU moves)."""
-    auto = export_model("deepthikumar2013", tmp_path / "auto.rsm")
-    fixed = export_model("deepthikumar2013", tmp_path / "fixed.rsm", cutoff_hz=3000.0)
-    assert auto.read_bytes() == fixed.read_bytes()
-    arrays = decode(auto.read_bytes())
-    system = RotorSystem(load_model("deepthikumar2013"))
-    assert arrays["phi"].shape[1] == reduced_basis(system, 3000.0)[0].shape[1]
-    assert arrays["options"][0] == 3000.0
+def fine_mesh():
+    from rotorbal.bench.step import _fine_system
+    return _fine_system()
+
+
+@pytest.mark.parametrize("model", ["deepthikumar2013", "friswell2010_ex5_9_1", "fine"])
+def test_the_bundled_rotors_keep_their_3_khz_modes(tmp_path, model):
+    """deepthikumar2013 (also meshed 10x finer) and friswell2010: the default export is the
+    explicit 3 kHz export, byte for byte (the same modes, so no figure of the default FMU
+    moves; the 444-DOF mesh's sparse eigensolver starts from a random vector, so there the
+    frequencies agree to its rounding, ~1e-6), and the share there is within the bound by
+    the second method."""
+    system = fine_mesh() if model == "fine" else RotorSystem(load_model(model))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)     # friswell: the half-width warning
+        auto = export_model(system, tmp_path / "auto.rsm")
+        fixed = export_model(system, tmp_path / "fixed.rsm", cutoff_hz=3000.0)
+    arrays, want = decode(auto.read_bytes()), decode(fixed.read_bytes())
+    if model == "fine":
+        np.testing.assert_allclose(arrays["omega"], want["omega"], rtol=1e-5)
+    else:
+        assert auto.read_bytes() == fixed.read_bytes()
+    n3 = reduced_basis(system, 3000.0)[0].shape[1]
+    assert arrays["phi"].shape[1] == n3 and arrays["options"][0] == 3000.0
+    if system.ndof <= 200:
+        assert dropped_mode_share(system, n3).max() <= HIGH_MODE_SHARE
 
 
 @pytest.mark.parametrize("stiffness", [5e6, 5e7, 5e8])
