@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import sys
 import uuid
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -210,6 +211,15 @@ def test_any_rotor_builds_and_runs(tmp_path, user_model, which):
         for _ in range(50):
             f.step(1e-3, w)
             rows.append(f.slave.getReal(vrs))
+    # the default cutoff follows the model (the user rotor's 2e6 N/m bearings raise it); the
+    # build records the number used, and the description names it
+    from rotorfe.export import choose_cutoff
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)     # uniform_shaft's journals
+        cutoff = choose_cutoff(rotor).cutoff_hz
+    with zipfile.ZipFile(out) as z:
+        assert json.loads(z.read("resources/build.json"))["options"]["cutoff_hz"] == cutoff
+    assert f"cutoff_hz = {cutoff!r}" in md.description
     export_model_data(rotor, tmp_path / "m.rsm", cutoff_hz="auto", shaft_damping_ratio=0.0,
                       n_unbalance=6)
     s = Step(tmp_path / "m.rsm")
