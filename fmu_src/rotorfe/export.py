@@ -23,8 +23,8 @@ File format (little-endian, version 1)::
 Arrays (``nd`` DOFs = 4 per node, ``r`` reduced modes, ``nb`` bearings, ``np`` probes)::
 
     counts      int   [nd, n_nodes, np, nb, r, n_unbalance]
-    options     float [cutoff_hz, speed_step (rad/s), propagator_speed_step (rad/s),
-                       max_speed (rad/s), shaft_damping_ratio]
+    options     float [cutoff_hz (Hz, the number used), speed_step (rad/s),
+                       propagator_speed_step (rad/s), max_speed (rad/s), shaft_damping_ratio]
     M, K_shaft, C_shaft, G, Ka      (nd, nd)  mass, shaft stiffness (no bearings), shaft
                                               damping, gyroscopic, spin-acceleration stiffness
     bearing_node int (nb)   1-based;  bearing_K, bearing_C (nb, 2, 2) N/m, N s/m
@@ -151,10 +151,9 @@ def output_rows(system: RotorSystem) -> tuple[list[int], list[str]]:
 
 def criterion_loads(system: RotorSystem) -> np.ndarray:
     """The loads of the cutoff criterion, columns of shape (ndof, nl): unit x and y forces at
-    every bearing node (external forces, base motion through the bearing, and the bearing
-    dampers' and the discs' share of the transient's own coupling forces act there) and the
-    eccentricity force shape of every unit polynomial coefficient in x and in y (the
-    unbalance loads the step forms; per unit W^2)."""
+    every bearing node (external forces, base motion through the bearing and the bearing
+    dampers act there) and the eccentricity force shape of every unit polynomial
+    coefficient in x and in y (the unbalance loads the step forms; per unit W^2)."""
     eye = np.eye(system.ndof)
     cols = [eye[:, d] for b in system.rotor.bearings for d in translation_dofs(b.node)]
     ex, ey = eccentricity_force_matrices(system, N_POLY - 1)   # as in _unit_shapes
@@ -239,10 +238,11 @@ def choose_cutoff(system_or_model, *, min_hz: float = DEFAULT_CUTOFF_HZ,
 
     Why this share: the step takes the static part of the modes above the cutoff exactly for
     the external, base-motion and sweep loads; what truncation loses is their part of the
-    response to the transient's own damping and gyroscopic forces, which act through the
-    same points (the bearing dampers and discs).  That part is at most this share of the
-    rows' response to such loads, so a share within the accuracy bound (0.2 %) bounds the
-    error.  Candidate cutoffs lie between consecutive distinct natural frequencies (so a
+    response to the transient's own damping and gyroscopic forces, which act mostly through
+    the bearing dampers, at the bearing nodes.  That part is this share of the rows'
+    response to such forces, so a share within the step's accuracy bound (0.2 %) keeps it
+    within the bound as long as those forces are no larger than the loads that drive the
+    channel.  Candidate cutoffs lie between consecutive distinct natural frequencies (so a
     doublet is kept whole).
 
     When no cutoff below ``max_hz`` meets ``tol`` (e.g. journals on near-rigid supports,
