@@ -870,17 +870,10 @@ static int X_interval_dw(rs_instance *in, double W, const cplx **A, const cplx *
     return *B ? RS_OK : RS_ERROR;
 }
 
-/* Local table spacing at speed W (rad/s). */
-static int x_spacing(rs_instance *in, double W, double *dw) {
-    const cplx *A, *B;
-    double u;
-    return X_interval_dw(in, W, &A, &B, &u, dw);
-}
-
 /* Grid interval of W and the cubic Hermite weights (value, derivative x spacing at each end):
  * f(W) = w[0] f_A + w[1] f'_A + w[2] f_B + w[3] f'_B. */
 static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B, double *w) {
-    double u, dw;
+    double u = 0.0, dw = 0.0;
     if (X_interval_dw(in, W, A, B, &u, &dw) != RS_OK) return RS_ERROR;
     double u2 = u * u, u3 = u2 * u;
     w[0] = 2 * u3 - 3 * u2 + 1;
@@ -1644,14 +1637,11 @@ done:
  * the step (the quadratic envelope of the modal load then stays accurate near criticals). */
 static int advance_sub(rs_instance *in, const double *src, double h, const double *inp,
                        const double *din, double *dst, double *out) {
-    double dW = fabs(din[0]) * h, W1 = inp[0] + din[0] * h, dWmax = 0.0;
-    if (dW > 2.0 * in->m->dW) {   /* two local table spacings (the finer of the step's ends) */
-        double s0, s1;
-        if (x_spacing(in, inp[0], &s0) != RS_OK || x_spacing(in, W1, &s1) != RS_OK)
-            return RS_ERROR;
-        dWmax = 2.0 * (s0 < s1 ? s0 : s1);
-    }
-    double nsd = dW > dWmax && dWmax > 0 ? ceil(dW / dWmax) : 1.0;
+    /* two spacings of the export's (finest) speed grid: measured, the local (adaptive)
+     * spacing is not enough where nearly undamped criticals sit (5e8 N/m bearings, 30
+     * modes: 0.62 % instead of 0.10 % through them at 100 Hz/s) */
+    double dWmax = 2.0 * in->m->dW, dW = fabs(din[0]) * h, W1 = inp[0] + din[0] * h;
+    double nsd = dW > dWmax ? ceil(dW / dWmax) : 1.0;
     if (din[0] != 0.0 && in_window(in, inp[0] < W1 ? inp[0] : W1, inp[0] < W1 ? W1 : inp[0])) {
         /* near a nearly undamped critical: keep the envelope's cubic term a h^2 / 8 below
          * 1e-6 (the resolvent there amplifies it by 1 / half-width) */
