@@ -4,7 +4,9 @@
  * Prints one line per figure, "name value": rs_init CPU time (s, first init of an instance:
  * table set-up) and ns per 1 ms step (median over REPEATS) for a constant speed, a run-up
  * with the speed derivative given, and the same run-up as samples (no derivatives).
- * Tables are warmed by a first pass, as in a long simulation.
+ * Tables are warmed by a first pass, as in a long simulation.  Last, "cold": ns per step of
+ * a whole run-up 5 -> 180 Hz over 35 s (1 ms, derivatives) from a fresh instance, its speed
+ * and propagator tables built on the way (median over REPEATS fresh instances).
  */
 #include "rotorstep.h"
 
@@ -69,6 +71,17 @@ int main(int argc, char **argv) {
         qsort(v, (size_t)reps, sizeof(double), cmp);
         printf("%s %.6g\n", names[mode], v[reps / 2]);
     }
+    for (int r = 0; r < reps; ++r) {
+        rs_instance *fresh = rs_new(m, err, sizeof err);
+        if (!fresh) { fprintf(stderr, "%s\n", err); return 1; }
+        rs_set_param(fresh, 27, 7);
+        rs_set_param(fresh, 28, 1e-5);
+        if (l.n_nodes < 7) rs_set_param(fresh, 27, 1);
+        v[r] = run(fresh, l, 35000, 1, &sink);
+        rs_free(fresh);
+    }
+    qsort(v, (size_t)reps, sizeof(double), cmp);
+    printf("runup_cold_ns_per_step %.6g\n", v[reps / 2]);
     fprintf(stderr, "checksum %g\n", sink);
     free(v);
     rs_free(in);

@@ -4,7 +4,9 @@
   CPU time, no Python): ns per 1 ms step at constant speed (100 Hz), in a run-up 5 -> 180 Hz
   with the speed derivative given, and in the same run-up as samples (no derivatives: the
   trapezoid corrector); tables warmed by a first pass; median of 5 passes inside, 20000 steps
-  each.  Also the CPU time of the first ``rs_init`` (table set-up).
+  each.  Also the CPU time of the first ``rs_init`` (table set-up), and ``runup_cold``: a
+  whole run-up 5 -> 180 Hz over 35 s from a fresh instance, its tables built on the way
+  (median of 5 fresh instances).
 * ``step_setup``: wall time of ``rotorfe.export.export_model`` (modal basis, unit load shapes,
   file) for both meshes.
 """
