@@ -8,15 +8,20 @@
  *                params  [0] mass (kg, > 0), [1] stiffness (N/m, >= 0),
  *                        [2] damping (N s/m, >= 0)
  *
- * Step: exact for a force linear within the step, F(t + s) = F + dF s: the augmented system
- * w = (x, v, F, dF), w' = M w, advanced with Phi = expm(M h) (scaling and squaring of a
- * Taylor series; 4 x 4, cached per h).  dF is the input derivative when the master gives
- * one.  Without, the force is taken linear between the samples (what a force-out /
- * displacement-in coupling needs: a held force lags half a step and feeds energy into the
- * pedestal mode): the step predicts with the slope of the last two samples and, when the
- * next sample arrives, redoes the previous step with the true slope before going on (as
- * the rotor step does with its inputs).  Outputs at a communication point are therefore
- * predictions, corrected once the next force sample is known; a ramp is exact.
+ * Step: exact for a force quadratic within the step, F(t + s) = F + F' s + F'' s^2 / 2: the
+ * augmented system w = (x, v, F, F', F''), w' = M w, advanced with Phi = expm(M h) (scaling
+ * and squaring of a Taylor series; 5 x 5, cached per h).  With an input derivative from the
+ * master the force is F + dF s.  Without (what a force-out / displacement-in coupling
+ * gives: a held force lags half a step and feeds energy into the pedestal mode), the step
+ * predicts with the secant of the last two samples (the first step: held) and, when the
+ * next sample arrives, redoes the previous step with the force through that sample and the
+ * two before it (quadratic; linear through two on the second step), as the rotor step
+ * redoes its steps.  Outputs at a communication point are therefore predictions, corrected
+ * once the next force sample is known; ramps are exact, and after the correction parabolas
+ * too.  Continuing the quadratic in the prediction instead is more accurate over a short
+ * run but makes the 1 ms coupling of the issue-8 example (README "Coupling example")
+ * unstable: its extrapolation gain near the Nyquist frequency closes a loop with the rotor's
+ * 590 Hz journal mode.
  */
 #include <math.h>
 #include <stdio.h>
@@ -25,21 +30,23 @@
 
 #include "model.h"
 
-enum { N_IN = 2, N_OUT = 4, N_PAR = 3 };
+enum { N_IN = 2, N_OUT = 4, N_PAR = 3, N_AUG = 5 };
 
 typedef struct {
     double par[N_PAR];
     double x[2], v[2];     /* x and y axes */
     double t;
-    /* prediction of the last step (no derivative given): its start and its force sample */
-    int pending;
+    /* prediction of the last step (no derivative given): its start and its force sample,
+     * and the sample before it (n_old: how many samples before f_base are known, 0 or 1) */
+    int pending, n_old;
     double h_prev, x_base[2], v_base[2], f_base[2], slope[2];
+    double h_old, f_old[2];
 } ped_state;
 
 struct model {
     ped_state s;
     double out[N_OUT];
-    double phi_h, phi[2][4];     /* cached first two rows of expm(M h) for phi_h */
+    double phi_h, phi[2][N_AUG]; /* cached first two rows of expm(M h) for phi_h */
     double phi_par[N_PAR];
     char err[256];
 };
@@ -103,17 +110,20 @@ int model_init(model *m, double t0, const double *in, const double *din) {
     m->s.t = t0;
     m->s.x[0] = m->s.x[1] = m->s.v[0] = m->s.v[1] = 0.0;
     m->s.pending = 0;
+    m->s.n_old = 0;
     m->s.slope[0] = m->s.slope[1] = 0.0;
     outputs(m);
     return 0;
 }
 
-/* expm of the 4 x 4 augmented matrix: scaling and squaring, Taylor to machine precision */
-static void expm4(double a[4][4], double r[4][4]) {
+/* expm of the N_AUG x N_AUG augmented matrix: scaling and squaring, Taylor to machine
+ * precision */
+static void expm_aug(double a[N_AUG][N_AUG], double r[N_AUG][N_AUG]) {
+    enum { N = N_AUG };
     double norm = 0.0;
-    for (int i = 0; i < 4; i++) {
+    for (int i = 0; i < N; i++) {
         double row = 0.0;
-        for (int j = 0; j < 4; j++) row += fabs(a[i][j]);
+        for (int j = 0; j < N; j++) row += fabs(a[i][j]);
         if (row > norm) norm = row;
     }
     int sq = 0;
@@ -121,28 +131,28 @@ static void expm4(double a[4][4], double r[4][4]) {
         norm *= 0.5;
         sq++;
     }
-    double scale = ldexp(1.0, -sq), term[4][4], tmp[4][4];
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) {
+    double scale = ldexp(1.0, -sq), term[N][N], tmp[N][N];
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < N; j++) {
             a[i][j] *= scale;
             r[i][j] = term[i][j] = (i == j);
         }
     for (int k = 1; k <= 20; k++) {
-        for (int i = 0; i < 4; i++)
-            for (int j = 0; j < 4; j++) {
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) {
                 double s = 0.0;
-                for (int l = 0; l < 4; l++) s += term[i][l] * a[l][j];
+                for (int l = 0; l < N; l++) s += term[i][l] * a[l][j];
                 tmp[i][j] = s / k;
             }
         memcpy(term, tmp, sizeof term);
-        for (int i = 0; i < 4; i++)
-            for (int j = 0; j < 4; j++) r[i][j] += term[i][j];
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) r[i][j] += term[i][j];
     }
     for (int s = 0; s < sq; s++) {
-        for (int i = 0; i < 4; i++)
-            for (int j = 0; j < 4; j++) {
+        for (int i = 0; i < N; i++)
+            for (int j = 0; j < N; j++) {
                 double v = 0.0;
-                for (int l = 0; l < 4; l++) v += r[i][l] * r[l][j];
+                for (int l = 0; l < N; l++) v += r[i][l] * r[l][j];
                 tmp[i][j] = v;
             }
         memcpy(r, tmp, sizeof tmp);
@@ -152,23 +162,25 @@ static void expm4(double a[4][4], double r[4][4]) {
 static void propagator(model *m, double h) {
     if (m->phi_h == h && memcmp(m->phi_par, m->s.par, sizeof m->phi_par) == 0) return;
     double mass = m->s.par[0], k = m->s.par[1], c = m->s.par[2];
-    double a[4][4] = {{0, 1, 0, 0}, {-k / mass, -c / mass, 1.0 / mass, 0}, {0, 0, 0, 1},
-                      {0, 0, 0, 0}};
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++) a[i][j] *= h;
-    double r[4][4];
-    expm4(a, r);
+    /* w = (x, v, F, F', F'') */
+    double a[N_AUG][N_AUG] = {{0, 1, 0, 0, 0}, {-k / mass, -c / mass, 1.0 / mass, 0, 0},
+                              {0, 0, 0, 1, 0}, {0, 0, 0, 0, 1}, {0, 0, 0, 0, 0}};
+    for (int i = 0; i < N_AUG; i++)
+        for (int j = 0; j < N_AUG; j++) a[i][j] *= h;
+    double r[N_AUG][N_AUG];
+    expm_aug(a, r);
     memcpy(m->phi, r, sizeof m->phi);
     m->phi_h = h;
     memcpy(m->phi_par, m->s.par, sizeof m->phi_par);
 }
 
+/* Both axes over the cached step under F(s) = f + df s + d2f s^2 / 2. */
 static void advance(model *m, const double *x0, const double *v0, const double *f,
-                    const double *df, double *x1, double *v1) {
+                    const double *df, const double *d2f, double *x1, double *v1) {
     for (int ax = 0; ax < 2; ax++) {
-        double w[4] = {x0[ax], v0[ax], f[ax], df[ax]};
+        double w[N_AUG] = {x0[ax], v0[ax], f[ax], df[ax], d2f[ax]};
         double x = 0.0, v = 0.0;
-        for (int j = 0; j < 4; j++) {
+        for (int j = 0; j < N_AUG; j++) {
             x += m->phi[0][j] * w[j];
             v += m->phi[1][j] * w[j];
         }
@@ -189,17 +201,36 @@ int model_step(model *m, double t, double h, const double *in, const double *din
             return 1;
         }
     ped_state *s = &m->s;
-    double slope[2] = {s->slope[0], s->slope[1]};
+    double slope[2] = {s->slope[0], s->slope[1]}, curv[2] = {0.0, 0.0};
+    static const double zero[2] = {0.0, 0.0};
     if (s->pending) {
-        /* correct the predicted step: the force was linear between the two samples */
-        for (int ax = 0; ax < 2; ax++) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
+        /* correct the predicted step: the force through the new sample and the two before
+         * it (Newton form about the previous sample; linear with only one before it) */
+        for (int ax = 0; ax < 2; ax++) {
+            double d1 = (in[ax] - s->f_base[ax]) / s->h_prev;
+            if (s->n_old) {
+                double d0 = (s->f_base[ax] - s->f_old[ax]) / s->h_old;
+                double b2 = (d1 - d0) / (s->h_prev + s->h_old);
+                curv[ax] = 2.0 * b2;
+                slope[ax] = d1 - b2 * s->h_prev;
+            } else
+                slope[ax] = d1;
+        }
         propagator(m, s->h_prev);
-        advance(m, s->x_base, s->v_base, s->f_base, slope, s->x, s->v);
+        advance(m, s->x_base, s->v_base, s->f_base, slope, curv, s->x, s->v);
+        /* the prediction: the secant of the last two samples (continuing the quadratic
+         * instead makes the 1 ms coupling of the issue-8 example unstable) */
+        for (int ax = 0; ax < 2; ax++) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
     }
     const double *use = din ? din : slope;
     propagator(m, h);
     double x1[2], v1[2];
-    advance(m, s->x, s->v, in, use, x1, v1);
+    advance(m, s->x, s->v, in, use, zero, x1, v1);
+    /* sample history for the next correction: one sample before f_base when the step
+     * before this one was also a prediction */
+    s->n_old = din == NULL && s->pending;
+    s->h_old = s->h_prev;
+    for (int ax = 0; ax < 2; ax++) s->f_old[ax] = s->f_base[ax];
     s->pending = din == NULL;
     for (int ax = 0; ax < 2; ax++) {
         s->x_base[ax] = s->x[ax];

@@ -1549,6 +1549,92 @@ static int advance_sub(rs_instance *in, const double *src, double h, const doubl
     return rc;
 }
 
+/* ---- base motion without input derivatives: cubic Hermite of the (x, v) samples ----
+ * A master that gives no derivatives samples the bearing bases (a pedestal's x and v) once
+ * per step; held or linear between samples, the base displacement is off by ~h^2 x'' / 12
+ * on average, which the stiff bearing turns into a force error ~k h^2 / (12 m_journal) of
+ * the journal's inertia force (14 % for 5e6 N/m under ~3 kg at 1 ms).  With v the
+ * derivative of x, the samples at both ends of a step define a cubic Hermite x(s) and its
+ * derivative v(s): the re-done step follows it, the prediction continues it.  advance()
+ * takes inputs linear within a step, so the cubic is followed by BASE_PIECES linear pieces
+ * through its values (the input's mean error of (h / 8)^2 x'' / 12). */
+enum { BASE_PIECES = 8 };
+
+static int base_moving(const rs_instance *in, const double *u) {
+    for (int k = 0; k < in->m->nb; ++k)
+        for (int i = 2; i < 6; ++i)
+            if (u[1 + 6 * k + i] != 0.0) return 1;
+    return 0;
+}
+
+/* Cubic coefficients c[4 (2 k + a) + j] of the base displacement, axis a of bearing k, on
+ * [0, dt] from the samples u0 (at 0) and u1 (at dt); u1 NULL: x0 + v0 s. */
+static void base_hermite(const rs_instance *in, const double *u0, const double *u1, double dt,
+                         double *c) {
+    for (int k = 0; k < in->m->nb; ++k)
+        for (int a = 0; a < 2; ++a) {
+            const double x0 = u0[1 + 6 * k + 2 + a], v0 = u0[1 + 6 * k + 4 + a];
+            double *q = c + 4 * (2 * k + a);
+            q[0] = x0;
+            q[1] = v0;
+            q[2] = q[3] = 0.0;
+            if (u1) {
+                const double x1 = u1[1 + 6 * k + 2 + a], v1 = u1[1 + 6 * k + 4 + a];
+                q[2] = (3.0 * (x1 - x0) / dt - 2.0 * v0 - v1) / dt;
+                q[3] = (2.0 * (x0 - x1) / dt + v0 + v1) / (dt * dt);
+            }
+        }
+}
+
+/* The same cubics about s = dt (the prediction continues the last interval's cubic). */
+static void base_shift(const rs_instance *in, const double *c, double dt, double *out) {
+    for (int j = 0; j < 2 * in->m->nb; ++j) {
+        const double *q = c + 4 * j;
+        double *o = out + 4 * j;
+        o[0] = q[0] + dt * (q[1] + dt * (q[2] + dt * q[3]));
+        o[1] = q[1] + dt * (2.0 * q[2] + 3.0 * dt * q[3]);
+        o[2] = q[2] + 3.0 * dt * q[3];
+        o[3] = q[3];
+    }
+}
+
+/* advance_sub over [0, h] with the speed and forces linear (inp + din s) and each base
+ * displacement the cubic c (velocity its derivative), in BASE_PIECES linear pieces. */
+static int advance_base(rs_instance *in, const double *src, double h, const double *inp,
+                        const double *din, const double *c, double *dst, double *out) {
+    int nin = in->lay.n_in, nb = in->m->nb;
+    size_t blk = P_HDR + 2 * (size_t)in->m->r;
+    double hs = h / BASE_PIECES;
+    double *buf = malloc((2 * blk + 2 * (size_t)nin) * sizeof(double));
+    if (!buf) return fail(in, "out of memory");
+    double *a = buf, *b = buf + blk, *u = buf + 2 * blk, *du = u + nin;
+    memcpy(a, src, blk * sizeof(double));
+    int rc = RS_OK;
+    for (int p = 0; p < BASE_PIECES && rc == RS_OK; ++p) {
+        double s0 = p * hs, s1 = (p + 1) * hs;
+        for (int i = 0; i < nin; ++i) { u[i] = inp[i] + din[i] * s0; du[i] = din[i]; }
+        for (int k = 0; k < nb; ++k)
+            for (int ax = 0; ax < 2; ++ax) {
+                const double *q = c + 4 * (2 * k + ax);
+                double x0 = q[0] + s0 * (q[1] + s0 * (q[2] + s0 * q[3]));
+                double x1 = q[0] + s1 * (q[1] + s1 * (q[2] + s1 * q[3]));
+                double v0 = q[1] + s0 * (2.0 * q[2] + 3.0 * s0 * q[3]);
+                double v1 = q[1] + s1 * (2.0 * q[2] + 3.0 * s1 * q[3]);
+                int ix = 1 + 6 * k + 2 + ax, iv = ix + 2;
+                u[ix] = x0; du[ix] = (x1 - x0) / hs;
+                u[iv] = v0; du[iv] = (v1 - v0) / hs;
+            }
+        rc = advance_sub(in, a, hs, u, du, b, out);
+        double *t = a; a = b; b = t;
+    }
+    if (rc == RS_OK) {
+        memcpy(dst, a, blk * sizeof(double));
+        dst[P_T] = src[P_T] + h;
+    }
+    free(buf);
+    return rc;
+}
+
 static void add_noise(rs_instance *in, double *out) {
     double rms = in->par[24];
     if (rms <= 0) return;
@@ -1638,25 +1724,37 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     if (fabs(t - tc) > 1e-9 * (fabs(tc) + h))
         return fail(in, "t: expected the current time %.17g s, got %.17g", tc, t);
     /* scratch copies: the state changes only when everything succeeded */
-    double *tmp = malloc((2 * blk + 2 * (size_t)nin + nout) * sizeof(double));
+    size_t ncub = 8 * (size_t)in->m->nb;   /* base cubics: 4 coefficients per axis */
+    double *tmp = malloc((2 * blk + 2 * (size_t)nin + nout + 2 * ncub) * sizeof(double));
     if (!tmp) return fail(in, "out of memory");
     double *c1 = tmp, *c2 = tmp + blk, *slope = tmp + 2 * blk, *scr = slope + nin,
-           *out = scr + nin;
+           *out = scr + nin, *cub = out + nout, *cubp = cub + ncub;
     memcpy(c1, cur, blk * sizeof(double));
     int rc = RS_ERROR;
-    if (in->st[F_PENDING] != 0) {
+    int pending = in->st[F_PENDING] != 0;
+    /* base motion without derivatives: cubic Hermite of the samples (base_hermite) */
+    int redo_moving = pending && (base_moving(in, inputs) || base_moving(in, inb));
+    int moving = !dinputs && (redo_moving || base_moving(in, inputs));
+    if (pending) {
         /* the previous step was a prediction from base: correct it now that the sample at
          * its end is known (inputs linear between the samples: the angle is the
-         * trapezoidal integral of the speed samples) */
+         * trapezoidal integral of the speed samples; a moving base: the cubic Hermite of
+         * its displacement and velocity samples) */
         double dt = tc - base[P_T];
-        int same = 1;
+        int same = !redo_moving;
         for (int i = 0; i < nin; ++i) {
             slope[i] = (inputs[i] - inb[i]) / dt;
             double pred = inb[i] + slb[i] * dt;
             if (fabs(inputs[i] - pred) > 1e-12 * (fabs(inputs[i]) + fabs(pred)) + 1e-300) same = 0;
         }
+        if (redo_moving) {
+            base_hermite(in, inb, inputs, dt, cub);
+            base_shift(in, cub, dt, cubp);
+        }
         if (!same) {
-            if (advance_sub(in, base, dt, inb, slope, c1, out) != RS_OK) goto done;
+            if ((redo_moving ? advance_base(in, base, dt, inb, slope, cub, c1, out)
+                             : advance_sub(in, base, dt, inb, slope, c1, out)) != RS_OK)
+                goto done;
             c1[P_T] = tc;
             /* a mark already published stays as published (hosts read a changed keyphasor
              * time as a new mark); the correction moves it by at most its angle change over
@@ -1667,7 +1765,10 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     } else
         memcpy(slope, slb, (size_t)nin * sizeof(double));
     const double *use = dinputs ? dinputs : slope;
-    if (advance_sub(in, c1, h, inputs, use, c2, out) != RS_OK) goto done;
+    if (moving) {
+        if (!pending) base_hermite(in, inputs, NULL, h, cubp);
+        if (advance_base(in, c1, h, inputs, use, cubp, c2, out) != RS_OK) goto done;
+    } else if (advance_sub(in, c1, h, inputs, use, c2, out) != RS_OK) goto done;
     /* commit */
     if (dinputs) {
         in->st[F_PENDING] = 0;
