@@ -3,19 +3,25 @@ native rotor FMU (5e6 N/m bearings) on one native pedestal FMU per bearing, coup
 force-out / displacement-in, against the monolithic reference (rotor and pedestal masses in
 one model, tests/reference_integrator.coupled_reference).
 
-Measured (run-up from 5 Hz at 100 Hz/s for 0.5 s from rest, 50 kg undamped pedestals), max
-error over the rotor and pedestal channels in % of the channel peak:
+libcosim gives no input derivatives, so each FMU reconstructs its inputs from the samples:
+the rotor follows the pedestal's motion as the cubic Hermite of its x and v samples (the
+previous step re-done once the next sample is known, the prediction continuing the cubic),
+the pedestal the bearing force as the quadratic through three samples (re-done; predicted
+with the secant).  Measured (run-up from 5 Hz at 100 Hz/s for 0.5 s from rest, 50 kg
+undamped pedestals), max error over the rotor and pedestal channels in % of the channel
+peak:
 
-    pedestal   1 ms    0.25 ms   0.1 ms
-    1e6 N/m    53      11.1      1.9     (the run-up ends on the pedestal resonance)
-    1e7 N/m    4.9     1.14      0.20
-    1e8 N/m    39      1.21      0.19    (pedestal channels; rotor channels <= 4 % at 1 ms)
+    pedestal   1 ms    0.5 ms   0.25 ms
+    1e6 N/m    1.68    0.170    0.0159
+    1e7 N/m    1.42    0.154    0.0158
+    1e8 N/m    2.01    0.252    0.0197
 
-The coupling converges at second order in the communication step; the issue's 1 % at 1 ms
-is NOT met (1 ms gives fewer than 3 samples per period of the coupled system's pedestal and
-bending modes, which the start from rest excites; tests/accuracy_table.py finds the same for
-any explicit coupling).  The test checks stability at 1 ms, the convergence and the 1 % at
-0.1 ms where it holds.
+(before, rotor linear between samples and pedestal force linear: 53 / 4.9 / 39 % at 1 ms).
+The issue's 1 % at 1 ms is NOT met: 2.01 % is the best bound of a stable scheme found (the
+pedestal predicting with the quadratic continued gives 1.0-1.15 % over these 0.5 s but
+diverges after ~1 s: README, "Coupling example").  The tests assert the 1 ms bound, the
+convergence (better than second order) and that the 1 ms coupling stays bounded over a long
+run.
 """
 
 from __future__ import annotations
@@ -33,41 +39,67 @@ from rotorfe import Excitation, PointUnbalance, RotorSystem, load_model
 
 MODEL = ROOT / "tests/models/deepthikumar2013_k5e6.toml"
 MASS, T_END = 50.0, 0.5
-STEPS = (1e-3, 2.5e-4, 1e-4)
+STEPS = (1e-3, 5e-4, 2.5e-4)
 PROFILE = SpeedProfile.ramp(2 * math.pi * 5.0, 2 * math.pi * 100.0, 10.0)
 UNBALANCE = {"unbalance1_node": 7, "unbalance1_mass_radius": 2e-5, "unbalance1_angle": 0.0}
 ROTOR_CHANNELS = ["probe3_x", "probe1_y", "bearing1_force_x", "bearing2_force_y", "bearing1_x"]
 PEDESTAL_CHANNELS = [("pedestal1", "x", "pedestal1_x"), ("pedestal2", "y", "pedestal2_y")]
+CHANNELS = [("rotor", c) for c in ROTOR_CHANNELS] + [p[:2] for p in PEDESTAL_CHANNELS]
+BOUND_1MS = 0.025          # measured 1.68 / 1.42 / 2.01 % (the issue asks 1 %: not met)
+
+
+def _config(folder, stiffness, h, speed0):
+    return system_structure(
+        folder, rotor_fmu=built_fmu(str(MODEL), 2, ("linux64",)),
+        pedestal_fmu=built_fmu("pedestal", 2, ("linux64",)),
+        pedestals=[(MASS, stiffness, 0.0)] * 2, step=h,
+        rotor_values={"speed": float(speed0), "start_steady": False, **UNBALANCE})
 
 
 @pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
-def test_rotor_on_pedestals_in_libcosim_converges_to_the_monolithic_reference(stiffness,
-                                                                              tmp_path):
-    rotor = built_fmu(str(MODEL), 2, ("linux64",))
-    pedestal = built_fmu("pedestal", 2, ("linux64",))
+def test_rotor_on_pedestals_in_libcosim_against_the_monolithic_reference(stiffness, tmp_path):
     h_ref = 5e-5                             # a divisor of every step
     ref = coupled_reference(RotorSystem(load_model(MODEL)),
                             Excitation(points=(PointUnbalance(7, 2e-5, 0.0),)),
                             pedestals=[Pedestal(MASS, stiffness)] * 2, profile=PROFILE,
                             t_end=T_END, output_step=h_ref, start="rest")
     cols = [ref.names.index(c) for c in ROTOR_CHANNELS + [p[2] for p in PEDESTAL_CHANNELS]]
-    channels = [("rotor", c) for c in ROTOR_CHANNELS] + [p[:2] for p in PEDESTAL_CHANNELS]
     worst = []
     for h in STEPS:
-        config = system_structure(
-            tmp_path / f"h{h:g}", rotor_fmu=rotor, pedestal_fmu=pedestal,
-            pedestals=[(MASS, stiffness, 0.0)] * 2, step=h,
-            rotor_values={"speed": float(PROFILE.speed(0.0)), "start_steady": False,
-                          **UNBALANCE})
+        config = _config(tmp_path / f"h{h:g}", stiffness, h, PROFILE.speed(0.0))
         n = int(round(T_END / h))
-        got = run_coupled(config, n_steps=n, step=h, channels=channels, speed=PROFILE.speed)
+        got = run_coupled(config, n_steps=n, step=h, channels=CHANNELS, speed=PROFILE.speed)
         every = int(round(h / h_ref))
         expected = ref.channels[every::every, :][:n][:, cols]
         assert got.shape == expected.shape and np.all(np.isfinite(got))
         worst.append(float(np.max(relative_error(got, expected))))
-    e1, e025, e01 = worst
-    assert e1 < 0.6                          # stable at 1 ms (force-in coupling: 730-870 %)
-    assert e1 > e025 > e01                   # converges with the step ...
-    assert e025 / e01 > 3.0                  # ... at about second order (2.5^2 = 6.25)
-    if stiffness >= 1e7:
-        assert e01 < 0.01                    # the issue's 1 %, at 0.1 ms
+    e1, e05, e025 = worst
+    assert e1 < BOUND_1MS                    # before: 53 / 4.9 / 39 %
+    assert e1 / e05 > 6.0 and e05 / e025 > 6.0   # faster than second order (2^2 = 4)
+    assert e025 < 5e-4
+
+
+@pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
+def test_the_1ms_coupling_stays_bounded_over_a_long_run(stiffness, tmp_path):
+    """Run-up to 55 Hz, then 55 Hz held, 4 s: the 1 ms run against the same system at 0.25 ms
+    (0.02 % from the reference above).  A coupling whose reconstruction pumps energy into the
+    rotor's 590 Hz journal mode grows without bound (the pedestal continuing its quadratic:
+    x 200 per 0.5 s); this one stays bounded (largest amplitude over the last second 0.998 /
+    0.990 / 1.012 of the fine run's) and its error only drifts with the phase of the
+    undamped pedestal modes (ratio 1e-6 .. 1e-4) that the start excites: 2.57 / 10.6 / 2.36 %
+    over the last second."""
+    def speed(t):
+        return 2 * math.pi * min(5.0 + 100.0 * t, 55.0)
+
+    t_end, runs = 4.0, {}
+    for h in (1e-3, 2.5e-4):
+        config = _config(tmp_path / f"long{h:g}", stiffness, h, speed(0.0))
+        runs[h] = run_coupled(config, n_steps=int(round(t_end / h)), step=h,
+                              channels=CHANNELS, speed=speed)
+    coarse, fine = runs[1e-3], runs[2.5e-4][3::4]
+    peak = np.max(np.abs(fine), axis=0)
+    last = slice(-1000, None)                # the last second
+    err_last = np.max(np.abs(coarse[last] - fine[last]) / peak)
+    growth = np.max(np.max(np.abs(coarse[last]), axis=0) / np.max(np.abs(fine[last]), axis=0))
+    assert err_last < 0.12
+    assert growth < 1.1

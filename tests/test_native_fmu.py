@@ -74,6 +74,63 @@ def test_pedestal_in_the_c_host_matches_the_closed_form(fmi_version):
     assert any("force_x: expected a finite value, got nan" in line for line in logs)
 
 
+def test_pedestal_without_derivatives_takes_the_force_through_three_samples():
+    """Force samples of a parabola, no derivatives (a libcosim master): each step is re-done
+    with the quadratic through its end sample and the two before it, the latest one
+    predicted with the secant of the last two samples (README, "Coupling example").  The
+    outputs against an independent integration (scipy DOP853) of that force history: on
+    [0, h] linear through the first two samples, then the parabola itself, on the last step
+    the secant (with the former linear correction the outputs differ by 1.2e-3 of the peak)."""
+    from fmpy.fmi1 import calloc, free
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
+                           fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+    from scipy.integrate import solve_ivp
+    fmu = built_fmu("pedestal", 2)
+    md = read_model_description(str(fmu))
+    vr = variables(fmu)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped(fmu, "parabola")),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
+    cb = fmi2CallbackFunctions()       # own logger (see discard_check)
+    cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, st, cat, msg: None)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    slave.instantiate(callbacks=cb)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal([vr["mass"], vr["stiffness"], vr["damping"]], [MASS, STIFF, 30.0])
+    slave.exitInitializationMode()
+
+    def force(t):
+        return F0 + SLOPE * t - 4e7 * t * t
+
+    got = []
+    for k in range(N_STEPS):
+        slave.setReal([vr["force_x"]], [force(k * H)])
+        slave.doStep(k * H, H)
+        got.append(slave.getReal([vr["x"], vr["vx"]]))
+    slave.terminate()
+    slave.freeInstance()
+    got = np.array(got)
+
+    def integrate(f, t0, t1, y0):
+        r = solve_ivp(lambda t, y: [y[1], (f(t) - 30.0 * y[1] - STIFF * y[0]) / MASS],
+                      (t0, t1), y0, method="DOP853", rtol=1e-12, atol=1e-20)
+        return r.y[:, -1]
+
+    f_first = lambda t: F0 + (force(H) - F0) / H * t         # noqa: E731
+    state = integrate(f_first, 0.0, H, [0.0, 0.0])
+    expected = []
+    for k in range(1, N_STEPS):             # output after step k + 1: state at kH + secant
+        tk = k * H
+        secant = (force(tk) - force(tk - H)) / H
+        expected.append(integrate(lambda t: force(tk) + secant * (t - tk), tk, tk + H, state))
+        state = integrate(force, tk, tk + H, state)
+    expected = np.array(expected)
+    scale = np.max(np.abs(expected), axis=0)
+    assert np.max(np.abs(got[1:] - expected) / scale) < 1e-9
+
+
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_pedestal_win64_under_wine_matches_linux(fmi_version):
     fmu = built_fmu("pedestal", fmi_version)

@@ -471,6 +471,54 @@ def test_moving_base_matches_the_exact_reference(tmp_path, library):
             assert np.max(np.abs(out[:, col] - r[:, col])) < 5e-3 * np.max(np.abs(r[:, col]))
 
 
+@pytest.mark.parametrize("freq_hz, bound", [(20.0, 0.01), (40.0, 0.03)])
+def test_sampled_base_motion_follows_the_hermite_of_the_samples(freq_hz, bound, tmp_path,
+                                                                library):
+    """Base motion given as 1 ms samples of x and v without derivatives (what libcosim gives
+    a rotor on pedestal FMUs): the step follows the cubic Hermite of the samples.  Against
+    the exact reference fed the true sinusoid (5e6 N/m bearings, probes and bearing forces,
+    each relative to its peak): measured 0.60 % at 20 Hz and 2.1 % at 40 Hz, where the
+    exact response to the samples linear in between (the former reconstruction) is 3.5 %
+    and 20 % off; the outputs are the one-step predictions a master reads."""
+    system = ri.deepthikumar_with_bearings(5e6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        path = export_model(system, tmp_path / "k5e6.rsm")
+    s = Step(path, library=library)
+    s.set_param(s.PAR_START_STEADY, 0)
+    h, dur, om, amp, w = 1e-3, 0.05, TWO_PI * freq_hz, 1e-5, TWO_PI * 50.0
+    n_rest = s.layout.n_in - 1
+    ix, iv = input_index(s, "x", 1, 0), input_index(s, "v", 1, 0)
+
+    def true_u(tt):
+        tt = np.atleast_1d(tt)
+        u = np.zeros((tt.size, n_rest))
+        u[:, ix] = amp * np.sin(om * tt)
+        u[:, iv] = amp * om * np.cos(om * tt)
+        return u
+
+    def linear_between(times):
+        samples = true_u(times)
+        return lambda tt: np.column_stack([np.interp(np.atleast_1d(tt), times, samples[:, j])
+                                           for j in range(n_rest)])
+
+    t = np.arange(0.0, dur + 1e-12, h)
+    out = run(s, t, np.full(t.size, w), inputs=true_u(t))
+    fine = np.arange(0.0, dur + 1e-12, h / 50)       # the true motion, to 3e-6 of it
+    model = ri.ReferenceModel(system, Excitation())
+    ref = ri.simulate_exact(model, times=fine, speeds=np.full(fine.size - 1, w),
+                            inputs=linear_between(fine), start="rest").channels[::50]
+    lin = ri.simulate_exact(model, times=t, speeds=np.full(t.size - 1, w),
+                            inputs=linear_between(t), start="rest").channels
+    cols = list(range(N_PROBE_CH)) + [s.out_bearing_force(k, a) for k in range(2)
+                                      for a in range(2)]
+    peak = np.max(np.abs(ref[:, cols]), axis=0)
+    err = np.max(np.max(np.abs(out[:, cols] - ref[:, cols]), axis=0) / peak)
+    err_linear = np.max(np.max(np.abs(lin[:, cols] - ref[:, cols]), axis=0) / peak)
+    assert err < bound
+    assert err < err_linear / 4
+
+
 def test_sources_are_strict_c99(tmp_path):
     """The library compiles as strict C99 without warnings (no POSIX or compiler extensions:
     the same sources build for win64 with mingw)."""

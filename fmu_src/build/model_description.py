@@ -16,7 +16,8 @@ from rotorfe.interface import INTERFACE_VERSION, UNIT_DEFINITIONS
 INPUT_RECONSTRUCTION = (
     "Inputs: with fmi2SetRealInputDerivatives (order 1) an input is linear within the step "
     "(u + du s); without, the step reconstructs the speed from the samples as README says "
-    "(the angle equals the trapezoidal integral of the sampled speed). When a master gives "
+    "(the angle equals the trapezoidal integral of the sampled speed) and a moving bearing "
+    "base as the cubic Hermite of its displacement and velocity samples. When a master gives "
     "derivatives for some inputs of a step, the others are held over that step.")
 
 

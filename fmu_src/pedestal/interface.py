@@ -21,7 +21,9 @@ def pedestal_interface() -> Interface:
                          variability="continuous", kind="input", index=j, unit="N",
                          start=0.0, description=f"Force on the pedestal mass, {a} direction "
                          "(N): the bearing force of the rotor; linear within the step with a "
-                         "derivative, else held"))
+                         "derivative; without, the step is predicted with the secant of the "
+                         "last two samples and re-done with the quadratic through the next "
+                         "sample and the two before it"))
     for j, a in enumerate("xy"):
         rows.append(dict(name=f"{a}", type="Real", causality="output",
                          variability="continuous", kind="output", index=j, unit="m",

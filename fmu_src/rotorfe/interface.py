@@ -253,7 +253,9 @@ def interface_for(rotor, *, n_unbalance: int = DEFAULT_UNBALANCE_SLOTS) -> Inter
         for j, a in enumerate("xy"):
             add(f"bearing{k}_base_{a}", "Real", "input", "input", base + 2 + j,
                 "Displacement of the base (pedestal) of bearing {k}, " + a + " direction (m): "
-                "the internal bearing acts between journal and base", f"bearing<k>_base_{a}",
+                "the internal bearing acts between journal and base; without derivatives "
+                "the step follows the cubic Hermite of the displacement and velocity samples "
+                "(the velocity input the derivative of this one)", f"bearing<k>_base_{a}",
                 {"k": k}, unit="m", display_unit="um", start=0.0)
         for j, a in enumerate("xy"):
             add(f"bearing{k}_base_v{a}", "Real", "input", "input", base + 4 + j,
