@@ -53,7 +53,9 @@
  * when the next sample arrives, re-does the previous step with the inputs linear between
  * the samples (a corrector): the state is then that of the piecewise-linear interpolation of
  * the samples (the angle is the trapezoidal integral of the speed samples), and only the
- * outputs of the latest step are a prediction.  rs_step must be called with t = rs_time().
+ * outputs of the latest step are a prediction.  Base motion without dinputs (while any base
+ * input is nonzero): the displacement is the cubic Hermite of the displacement and velocity
+ * samples at the step's ends (velocity = its derivative), the prediction continues it.  rs_step must be called with t = rs_time().
  * start_steady = 1 starts from the synchronous steady state at the initial speed (no
  * acceleration term) plus the static response to the initial forces; 0 from rest in static
  * equilibrium (bow and forces).  rs_init with the same parameters as before keeps the speed
