@@ -20,8 +20,9 @@ peak:
 The issue's 1 % at 1 ms is NOT met: 2.01 % is the best bound of a stable scheme found (the
 pedestal predicting with the quadratic continued gives 1.0-1.15 % over these 0.5 s but
 diverges after ~1 s: README, "Coupling example").  The tests assert the 1 ms bound, the
-convergence (better than second order) and that the 1 ms coupling stays bounded over a long
-run.
+convergence (better than second order), that the 1 ms coupling stays bounded over a long
+run, and what a longer run-up through the rotor's bending critical costs (25-34 % at 1 ms,
+0.3-0.4 % at 0.25 ms; 2 ms diverges).
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ ROTOR_CHANNELS = ["probe3_x", "probe1_y", "bearing1_force_x", "bearing2_force_y"
 PEDESTAL_CHANNELS = [("pedestal1", "x", "pedestal1_x"), ("pedestal2", "y", "pedestal2_y")]
 CHANNELS = [("rotor", c) for c in ROTOR_CHANNELS] + [p[:2] for p in PEDESTAL_CHANNELS]
 BOUND_1MS = 0.025          # measured 1.68 / 1.42 / 2.01 % (the issue asks 1 %: not met)
+CRITICAL_1MS, CRITICAL_05MS, CRITICAL_025MS = 0.4, 0.05, 0.005   # through the critical
 
 
 def _config(folder, stiffness, h, speed0):
@@ -103,3 +105,31 @@ def test_the_1ms_coupling_stays_bounded_over_a_long_run(stiffness, tmp_path):
     growth = np.max(np.max(np.abs(coarse[last]), axis=0) / np.max(np.abs(fine[last]), axis=0))
     assert err_last < 0.12
     assert growth < 1.1
+
+
+@pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
+def test_through_the_bending_critical_and_the_step_limit(stiffness, tmp_path):
+    """The same run-up for 2 s (to 205 Hz, through the rotor's nearly undamped bending
+    critical) against the monolithic reference: measured 25.4 / 34.4 / 16.7 % at 1 ms,
+    3.23 / 4.74 / 0.606 % at 0.5 ms, 0.292 / 0.376 / 0.288 % at 0.25 ms; 2 ms diverges
+    (before, linear reconstructions: 62 / 267 / 8e4 % at 1 ms, 9.9 / 59 / 2.0 % at 0.25 ms).
+    README states these."""
+    t_end, h_ref, runs = 2.0, 2.5e-4, {}
+    ref = coupled_reference(RotorSystem(load_model(MODEL)),
+                            Excitation(points=(PointUnbalance(7, 2e-5, 0.0),)),
+                            pedestals=[Pedestal(MASS, stiffness)] * 2, profile=PROFILE,
+                            t_end=t_end, output_step=h_ref, start="rest")
+    cols = [ref.names.index(c) for c in ROTOR_CHANNELS + [p[2] for p in PEDESTAL_CHANNELS]]
+    errors = {}
+    for h in (2e-3, 1e-3, 5e-4, 2.5e-4):
+        config = _config(tmp_path / f"crit{h:g}", stiffness, h, PROFILE.speed(0.0))
+        n = int(round(t_end / h))
+        got = run_coupled(config, n_steps=n, step=h, channels=CHANNELS, speed=PROFILE.speed)
+        every = int(round(h / h_ref))
+        expected = ref.channels[every::every, :][:n][:, cols]
+        with np.errstate(all="ignore"):
+            errors[h] = float(np.max(relative_error(got, expected)))
+    assert not errors[2e-3] < 5.0            # diverged (or not finite)
+    assert errors[1e-3] < CRITICAL_1MS
+    assert errors[5e-4] < CRITICAL_05MS
+    assert errors[2.5e-4] < CRITICAL_025MS
