@@ -622,7 +622,9 @@ static int expm(double *a, int n, double *out, double *w1, double *w2, double *w
 /* Table entry at grid speed W (complex): rows [Phi^T M x (r); x at the output dofs (nod)] of
  * X0, X0_W, X0_WW, X0_WWW (4 x nrow), then the modal load of the moving steady state
  * Q1 = Phi^T (i Fu + i M X0 + (2 i W M + C + W G) X0_W + Ka X0) and Q1_W (2 x r), then the
- * reduced resolvent R = (Kr - W^2 + i W (Cr + W Gr))^-1 and its speed derivative (2 x r x r). */
+ * reduced resolvent R = (Kr - W^2 + i W (Cr + W Gr))^-1 and its speed derivative (2 x r x r,
+ * each stored split: to_split), then the high-mode rows of the sweep load at the output dofs
+ * (2 x nod: the a and a^2 terms) and their speed derivatives (2 x nod). */
 static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R);
 static void to_split(const cplx *A, int r, double *out);
 
@@ -801,7 +803,9 @@ static const cplx *X_at(rs_instance *in, int j) {
 /* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
  * exact entry at jm, relative to the block's largest entry there; blocks as x_entry_size:
  * X0, X0_W, X0_WW rows (Hermite with the next derivative), Q1 (with Q1_W), R (with R_W), the
- * high-mode rows (linear). */
+ * high-mode rows (with their derivatives).  Magnitudes are taken over the stored complex
+ * numbers; R is stored split (to_split), so there they are over pairs of adjacent real
+ * numbers, a norm within sqrt(2) of the entrywise one. */
 /* Tolerances of the midpoint check per block (the error at the spacing kept is about a
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
