@@ -188,6 +188,28 @@ def test_too_many_probes_is_refused(tmp_path):
     assert not (tmp_path / "m.fmu").exists()
 
 
+def test_build_says_the_cutoff_and_how_many_modes_it_keeps(tmp_path):
+    """The build line names the cutoff and the modes below it (the step's cost grows with
+    them); the count checked against the undamped non-rotating natural frequencies of the
+    rotor (K at rest with the bearings, M) from scipy's generalised eigensolver."""
+    import re
+
+    import scipy.linalg
+    from rotorfe import RotorSystem, load_model
+    stiff = ROOT / "tests" / "models" / "deepthikumar2013_k5e6.toml"
+    for model, args, auto in (("deepthikumar2013", ["--cutoff-hz", "1000"], False),
+                              (stiff, [], True)):
+        res = rotorbal("fmu", "build", model, *args, "--out", tmp_path / "c.fmu")
+        assert res.returncode == 0, res.stderr
+        m = re.search(r"cutoff ([0-9.e+]+) Hz( \(automatic\))?, (\d+) modes below it",
+                      res.stdout)
+        assert m and bool(m.group(2)) == auto, res.stdout
+        system = RotorSystem(load_model(str(model)))
+        w2 = scipy.linalg.eigh(system.K(0.0), system.M, eigvals_only=True)
+        below = int(np.sum(np.sqrt(np.abs(w2)) / (2 * np.pi) < float(m.group(1))))
+        assert int(m.group(3)) == below, (res.stdout, below)
+
+
 def test_speed_dependent_bearings_are_refused_by_name(tmp_path):
     """The C step takes constant bearing coefficients: a rotor with a bearing table over speed
     (fluid-film coefficients) is refused with one message naming the bearing, for both kinds."""

@@ -107,6 +107,8 @@ def prepare(model, workdir: Path, *, cutoff_hz: float | str = "auto",
         model_file = export_model_data(rotor, Path(workdir) / MODEL_FILE, **options)
     except ExportError as exc:
         raise FMUBuildError(f"model {str(model)!r}: {exc}") from None
+    from rotorfe.export import decode
+    n_modes = int(decode(model_file.read_bytes())["counts"][4])
     model_json = model_definition_json(rotor, options)
     model_sha = hashlib.sha256(model_json.encode()).hexdigest()
     data_sha = file_sha256(model_file)
@@ -117,7 +119,8 @@ def prepare(model, workdir: Path, *, cutoff_hz: float | str = "auto",
               "data_sha256": data_sha, "interface_sha256": iface_sha,
               "version": INTERFACE_VERSION, "guid": g, "options": options,
               "n_probes": iface.n_probes, "n_bearings": iface.n_bearings,
-              "n_nodes": iface.n_nodes, "probe_nodes": list(iface.probe_nodes)}
+              "n_nodes": iface.n_nodes, "probe_nodes": list(iface.probe_nodes),
+              "n_modes": n_modes}
     return Prepared(interface=iface, model_file=model_file, model_json=model_json,
                     record=record, guid=g)
 

@@ -94,5 +94,19 @@ def run(args) -> int:
                      out=args.out, cutoff_hz=args.cutoff_hz,
                      shaft_damping_ratio=args.shaft_damping_ratio,
                      n_unbalance=args.unbalance_slots)
-    print(f"built {path}")
+    print(f"built {path}{_what_was_built(path, args.cutoff_hz)}")
     return 0
+
+
+def _what_was_built(path, cutoff_arg) -> str:
+    """': model M, cutoff C Hz (automatic), N modes' from the FMU's build record (the cost of
+    a step grows with the modes); '' for an FMU without one (the pedestal)."""
+    import json
+    import zipfile
+    with zipfile.ZipFile(path) as z:
+        if "resources/build.json" not in z.namelist():
+            return ""
+        rec = json.loads(z.read("resources/build.json"))
+    how = " (automatic)" if str(cutoff_arg) == "auto" else ""
+    return (f": model {rec['model']}, cutoff {rec['options']['cutoff_hz']:g} Hz{how}, "
+            f"{rec['n_modes']} modes below it")
