@@ -460,16 +460,22 @@ def test_stiff_bearings_through_a_nearly_undamped_critical(tmp_path, library, st
         assert err < tol, (deriv, err)
 
 
-def test_moving_base_matches_the_exact_reference(tmp_path, library):
-    """An 80 Hz base motion of bearing 2 under 5e6 N/m bearings (displacement and velocity
-    inputs, piecewise linear at 0.1 ms with derivatives): the rotor's response and the
-    bearing channels follow the exact reference fed the same inputs."""
+def _stiff_step(tmp_path, library):
+    """The rotor on 5e6 N/m bearings and its step, started from rest."""
     system = ri.deepthikumar_with_bearings(5e6)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         path = export_model(system, tmp_path / "k5e6.rsm")
     s = Step(path, library=library)
     s.set_param(s.PAR_START_STEADY, 0)
+    return system, s
+
+
+def test_moving_base_matches_the_exact_reference(tmp_path, library):
+    """An 80 Hz base motion of bearing 2 under 5e6 N/m bearings (displacement and velocity
+    inputs, piecewise linear at 0.1 ms with derivatives): the rotor's response and the
+    bearing channels follow the exact reference fed the same inputs."""
+    system, s = _stiff_step(tmp_path, library)
     h, dur, om, amp = 1e-4, 0.03, TWO_PI * 80.0, 1e-5
     t = np.arange(0.0, dur + 1e-12, h)
     n_rest = s.layout.n_in - 1
@@ -506,12 +512,7 @@ def test_sampled_base_motion_follows_the_hermite_of_the_samples(freq_hz, bound, 
     each relative to its peak): measured 0.60 % at 20 Hz and 2.1 % at 40 Hz, where the
     exact response to the samples linear in between (the former reconstruction) is 3.5 %
     and 20 % off; the outputs are the one-step predictions a master reads."""
-    system = ri.deepthikumar_with_bearings(5e6)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        path = export_model(system, tmp_path / "k5e6.rsm")
-    s = Step(path, library=library)
-    s.set_param(s.PAR_START_STEADY, 0)
+    system, s = _stiff_step(tmp_path, library)
     h, dur, om, amp, w = 1e-3, 0.05, TWO_PI * freq_hz, 1e-5, TWO_PI * 50.0
     n_rest = s.layout.n_in - 1
     ix, iv = input_index(s, "x", 1, 0), input_index(s, "v", 1, 0)

@@ -1654,6 +1654,18 @@ done:
     return rc;
 }
 
+/* End of a step taken in pieces: the last piece's block (time point + z) becomes dst, at the
+ * step's end time src + h; frees the pieces' buffer. */
+static int pieces_done(int rc, const double *last, const double *src, double h, size_t blk,
+                       double *dst, double *buf) {
+    if (rc == RS_OK) {
+        memcpy(dst, last, blk * sizeof(double));
+        dst[P_T] = src[P_T] + h;
+    }
+    free(buf);
+    return rc;
+}
+
 /* advance() in n equal sub-steps when the speed changes by more than two table spacings in
  * the step (the quadratic envelope of the modal load then stays accurate near criticals). */
 static int advance_sub(rs_instance *in, const double *src, double h, const double *inp,
@@ -1685,12 +1697,7 @@ static int advance_sub(rs_instance *in, const double *src, double h, const doubl
         rc = advance(in, a, hs, u, din, b, out);
         double *t = a; a = b; b = t;
     }
-    if (rc == RS_OK) {
-        memcpy(dst, a, blk * sizeof(double));
-        dst[P_T] = src[P_T] + h;
-    }
-    free(buf);
-    return rc;
+    return pieces_done(rc, a, src, h, blk, dst, buf);
 }
 
 /* ---- base motion without input derivatives: cubic Hermite of the (x, v) samples ----
@@ -1771,12 +1778,7 @@ static int advance_base(rs_instance *in, const double *src, double h, const doub
         rc = advance_sub(in, a, hs, u, du, b, out);
         double *t = a; a = b; b = t;
     }
-    if (rc == RS_OK) {
-        memcpy(dst, a, blk * sizeof(double));
-        dst[P_T] = src[P_T] + h;
-    }
-    free(buf);
-    return rc;
+    return pieces_done(rc, a, src, h, blk, dst, buf);
 }
 
 static void add_noise(rs_instance *in, double *out) {
