@@ -56,9 +56,7 @@ def build_options(*, cutoff_hz: float | str, shaft_damping_ratio: float,
     """The export options, checked (FMUBuildError naming the option); ``cutoff_hz`` may be
     ``"auto"`` (:func:`rotorfe.export.choose_cutoff`; :func:`prepare` records the number)."""
     from rotorfe.export import cutoff_problem
-    problems = []
-    if cutoff_problem(cutoff_hz):
-        problems.append(cutoff_problem(cutoff_hz))
+    problems = [p for p in (cutoff_problem(cutoff_hz),) if p]
     if not (isinstance(shaft_damping_ratio, (int, float)) and 0 <= shaft_damping_ratio < 1):
         problems.append(f"shaft_damping_ratio: expected 0 <= ratio < 1, got "
                         f"{shaft_damping_ratio!r}")
@@ -91,11 +89,11 @@ def prepare(model, workdir: Path, *, cutoff_hz: float | str = "auto",
         Unknown or invalid model, counts beyond the interface limits, bad options.
     """
     from rotorfe.exceptions import ExportError
+    from rotorfe.export import decode, resolve_cutoff
     from rotorfe.interface import InterfaceError
     options = build_options(cutoff_hz=cutoff_hz, shaft_damping_ratio=shaft_damping_ratio,
                             n_unbalance=n_unbalance)
     rotor = load_rotor(model)
-    from rotorfe.export import resolve_cutoff
     # the record, the description and the hashes hold the cutoff used ("auto" resolved), so
     # the same build with that number gives the same FMU
     options["cutoff_hz"] = resolve_cutoff(rotor, options["cutoff_hz"])
@@ -107,7 +105,6 @@ def prepare(model, workdir: Path, *, cutoff_hz: float | str = "auto",
         model_file = export_model_data(rotor, Path(workdir) / MODEL_FILE, **options)
     except ExportError as exc:
         raise FMUBuildError(f"model {str(model)!r}: {exc}") from None
-    from rotorfe.export import decode
     n_modes = int(decode(model_file.read_bytes())["counts"][4])
     model_json = model_definition_json(rotor, options)
     model_sha = hashlib.sha256(model_json.encode()).hexdigest()

@@ -335,7 +335,6 @@ struct rs_instance {
     int J, Je;                    /* grid half sizes */
     cplx **X;                     /* per grid point: see x_entry_size */
     signed char *Xlev;            /* per cell of 2^X_LMAX grid points: spacing level, -1 unknown */
-    int ncell;
     cplx *wRc;                    /* 4 r^2 + 12 r complex work (reduced_resolvent, build_X) */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
@@ -800,18 +799,18 @@ static const cplx *X_at(rs_instance *in, int j) {
     return in->X[j];
 }
 
-/* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
- * exact entry at jm, relative to the block's largest entry there; blocks as x_entry_size:
- * X0, X0_W, X0_WW rows (Hermite with the next derivative), Q1 (with Q1_W), R (with R_W), the
- * high-mode rows (with their derivatives).  Magnitudes are taken over the stored complex
- * numbers; R is stored split (to_split), so there they are over pairs of adjacent real
- * numbers, a norm within sqrt(2) of the entrywise one. */
 /* Tolerances of the midpoint check per block (the error at the spacing kept is about a
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
  * of the quasi-static sweep correction). */
 static const double X_TOLS[6] = {1e-6, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3};
 
+/* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
+ * exact entry at jm, relative to the block's largest entry there; blocks as x_entry_size:
+ * X0, X0_W, X0_WW rows (Hermite with the next derivative), Q1 (with Q1_W), R (with R_W), the
+ * high-mode rows (with their derivatives).  Magnitudes are taken over the stored complex
+ * numbers; R is stored split (to_split), so there they are over pairs of adjacent real
+ * numbers, a norm within sqrt(2) of the entrywise one. */
 static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *worst) {
     const cplx *A = X_at(in, ja), *B = A ? X_at(in, jb) : NULL, *C = B ? X_at(in, jm) : NULL;
     if (!C) return RS_ERROR;
@@ -840,16 +839,15 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
 /* Spacing level of cell c (grid points c 2^X_LMAX .. (c + 1) 2^X_LMAX), decided once. */
 static int x_level(rs_instance *in, int c) {
     if (in->Xlev[c] >= 0) return in->Xlev[c];
-    int j0 = c << X_LMAX, lev = 0;
-    for (int L = X_LMAX; L >= 1 && !lev; --L) {
+    int j0 = c << X_LMAX, lev = 0;       /* level 0 (the export's spacing) unless a check passes */
+    for (int L = X_LMAX; L >= 1; --L) {
         int s = 1 << L, ok = 1;
         for (int j = j0; j < j0 + (1 << X_LMAX) && ok; j += s) {
             double e;
             if (x_check(in, j, j + s / 2, j + s, s * in->m->dW, &e) != RS_OK) return -1;
             if (!(e <= 1.0)) ok = 0;
         }
-        if (ok) lev = L - 1;
-        if (ok || L == 1) break;
+        if (ok) { lev = L - 1; break; }
     }
     in->Xlev[c] = (signed char)lev;
     return lev;
@@ -864,9 +862,7 @@ static int X_interval_dw(rs_instance *in, double W, const cplx **A, const cplx *
     if (jf < 0 || jf + 1 > 2 * in->J)
         return fail(in, "speed: expected |W| <= max_speed = %.6g rad/s (export option), got %.9g",
                     m->Wmax, W);
-    int c = jf >> X_LMAX;
-    if (c >= in->ncell) c = in->ncell - 1;
-    int L = x_level(in, c);
+    int L = x_level(in, jf >> X_LMAX);   /* 2 J is a whole number of cells */
     if (L < 0) return RS_ERROR;
     int s = 1 << L, j = jf / s * s;
     *u = (x - j) / s;
@@ -946,7 +942,8 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
     return RS_OK;
 }
 
-/* Reduced resolvent at W (cubic Hermite of R with R_W), into Rout (r x r). */
+/* Reduced resolvent at W (cubic Hermite of R with R_W), into Rout (2 r^2 doubles, split as
+ * the tables store it: to_split). */
 static int resolvent(rs_instance *in, double W, double *Rout) {
     int r = in->m->r, nrow = in->nrow;
     const cplx *A, *B;
@@ -954,7 +951,7 @@ static int resolvent(rs_instance *in, double W, double *Rout) {
     if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
     double h00 = hw[0], h10 = hw[1], h01 = hw[2], h11 = hw[3];
     size_t o = 4 * (size_t)nrow + 2 * (size_t)r, rr2 = 2 * (size_t)r * r;
-    /* real loops over the interleaved parts (no complex-multiply overhead) */
+    /* elementwise over the split real and imaginary planes (vectorised) */
     const double *a0 = (const double *)(A + o), *a1 = a0 + rr2, *b0 = (const double *)(B + o),
                  *b1 = b0 + rr2;
     double *out = Rout;
@@ -1051,8 +1048,6 @@ static int ss_rows(rs_instance *in, int win, double W, double a, double th, doub
     return steady(in, W, a, th, d, v);
 }
 
-/* Reduced resolvent R = (Kr - w^2 + i w (Cr + Wg Gr))^-1 (r x r) by LU at frequency w and
- * gyroscopic speed Wg; work: wRc. */
 /* LU (full: band_lu with kl = r - 1) of the reduced dynamic stiffness
  * Kr - w^2 + i w (Cr + Wg Gr) at frequency w and gyroscopic speed Wg, into Dr (r x r). */
 static int reduced_lu(rs_instance *in, double w, double Wg, cplx *Dr, int *piv) {
@@ -1066,6 +1061,8 @@ static int reduced_lu(rs_instance *in, double w, double Wg, cplx *Dr, int *piv) 
     return RS_OK;
 }
 
+/* Reduced resolvent R = (Kr - w^2 + i w (Cr + Wg Gr))^-1 (r x r, row-major complex) by LU at
+ * frequency w and gyroscopic speed Wg; work: wRc. */
 static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R) {
     int r = in->m->r, kl = r - 1 > 0 ? r - 1 : 1;
     cplx *Dr = in->wRc, *col = in->wx;
@@ -1200,7 +1197,7 @@ static int setup(rs_instance *in) {
     in->cX = malloc((size_t)2 * nrow * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
-    in->wsc = malloc(((size_t)r * r + 14 * (size_t)r) * sizeof(cplx));
+    in->wsc = malloc(14 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp */
     in->wq = calloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
     in->KLU = malloc(nn * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
@@ -1226,9 +1223,9 @@ static int setup(rs_instance *in) {
     }
     in->Je = (int)ceil(m->Wmax / m->dWe) + 2;
     in->X = calloc((size_t)2 * in->J + 1, sizeof(cplx *));
-    in->ncell = 2 * in->J >> X_LMAX;
-    in->Xlev = malloc((size_t)in->ncell);
-    if (in->Xlev) memset(in->Xlev, -1, (size_t)in->ncell);
+    size_t ncell = (size_t)(2 * in->J) >> X_LMAX;
+    in->Xlev = malloc(ncell);
+    if (in->Xlev) memset(in->Xlev, -1, ncell);
     if (!in->od || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
@@ -1533,8 +1530,8 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
      * solution for its quadratic envelope about mid-step on the carrier e^{i Wm s'},
      * th(s') = th_m + Wm s' + a s'^2 / 2, s' in [-h/2, h/2] */
     if (a != 0.0 || win) {
-        cplx *Rc = in->wsc, *cm = Rc + (size_t)r * r, *c0 = cm + r, *cp = c0 + r, *u = cp + r,
-             *P2 = u + n2, *P1 = P2 + n2, *P0 = P1 + n2;
+        cplx *cm = in->wsc, *c0 = cm + r, *cp = c0 + r, *u = cp + r, *P2 = u + n2,
+             *P1 = P2 + n2, *P0 = P1 + n2;
         double *tmp = (double *)(P0 + n2), *R = in->wRs;
         const cplx *lu = NULL;
         /* carrier: Wm; near a nearly undamped critical shifted by 0.05 / h, so that the
