@@ -466,6 +466,8 @@ int rs_get_param(const rs_instance *in, int index, double *value) {
 }
 
 /* ------------------------------------------------------------------ linear algebra */
+static inline double norm2(cplx z) { return creal(z) * creal(z) + cimag(z) * cimag(z); }
+
 /* Band LU with partial pivoting of a dense-stored n x n complex matrix with half bandwidth
  * kl (LINPACK style: row interchanges applied step by step; U gets 2 kl super-diagonals). */
 static int band_lu(cplx *a, int n, int kl, int *piv) {
@@ -473,9 +475,9 @@ static int band_lu(cplx *a, int n, int kl, int *piv) {
         int last = k + kl < n - 1 ? k + kl : n - 1;
         int cend = k + 2 * kl < n - 1 ? k + 2 * kl : n - 1;
         int p = k;
-        double best = cabs(a[(size_t)k * n + k]);
+        double best = norm2(a[(size_t)k * n + k]);
         for (int i = k + 1; i <= last; ++i) {
-            double v = cabs(a[(size_t)i * n + k]);
+            double v = norm2(a[(size_t)i * n + k]);
             if (v > best) { best = v; p = i; }
         }
         piv[k] = p;
@@ -487,6 +489,7 @@ static int band_lu(cplx *a, int n, int kl, int *piv) {
                 a[(size_t)p * n + j] = t;
             }
         cplx inv = 1.0 / a[(size_t)k * n + k];
+        a[(size_t)k * n + k] = inv;   /* U's pivots are kept as reciprocals (band_solve) */
         for (int i = k + 1; i <= last; ++i) {
             cplx l = a[(size_t)i * n + k] * inv;
             a[(size_t)i * n + k] = l;
@@ -508,8 +511,33 @@ static void band_solve(const cplx *a, int n, int kl, const int *piv, cplx *b) {
         int cend = k + 2 * kl < n - 1 ? k + 2 * kl : n - 1;
         cplx s = b[k];
         for (int j = k + 1; j <= cend; ++j) s -= a[(size_t)k * n + j] * b[j];
-        b[k] = s / a[(size_t)k * n + k];
+        b[k] = s * a[(size_t)k * n + k];   /* reciprocal pivot */
     }
+}
+
+/* One step of iterative refinement with the residual in extended precision:
+ * x += D^-1 (b - D x), D = Kt - W^2 M + i W (Ct + W G) (band kl, dense storage), lu and piv
+ * its band LU.  The band solves lose about cond(D) eps of the speed table entries (1e-6
+ * relative on a 444-DOF shaft, cond ~2e12); one step brings them to ~1e-10.  r: n work. */
+static void refine(const double *Kt, const double *Mm, const double *Ct, const double *G,
+                   int n, int kl, double W, const cplx *lu, const int *piv, const cplx *b,
+                   cplx *x, cplx *r) {
+    long double w = W, w2 = w * w;
+    for (int i = 0; i < n; ++i) {
+        int j0 = i - kl > 0 ? i - kl : 0, j1 = i + kl < n - 1 ? i + kl : n - 1;
+        long double sr = creal(b[i]), si = cimag(b[i]);
+        for (int j = j0; j <= j1; ++j) {
+            size_t ij = (size_t)i * n + j;
+            long double ar = (long double)Kt[ij] - w2 * Mm[ij];
+            long double ai = W == 0.0 ? 0.0L : w * ((long double)Ct[ij] + w * G[ij]);
+            long double xr = creal(x[j]), xi = cimag(x[j]);
+            sr -= ar * xr - ai * xi;
+            si -= ar * xi + ai * xr;
+        }
+        r[i] = (double)sr + I * (double)si;
+    }
+    band_solve(lu, n, kl, piv, r);
+    for (int i = 0; i < n; ++i) x[i] += r[i];
 }
 
 /* y += alpha * A x for a banded real matrix (dense storage), complex x, y. */
@@ -668,6 +696,20 @@ static size_t x_entry_size(const rs_instance *in) {
     return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod;
 }
 
+/* x = D(W)^-1 x with D's band LU in wD (build_X), refined once (refine); work: wx, wv + 5 nd.
+ * Used for X0 and X0_W, whose midpoint checks (tolerances 1e-6 and 1e-5) the unrefined
+ * solves' noise fails on fine meshes (every cell then at the finest spacing: 1677 instead of
+ * 531 entries over a run-up of a 444-DOF shaft); the other blocks' tolerances are far above
+ * their noise. */
+static void solve_refined(rs_instance *in, double W, cplx *x) {
+    const rs_model *m = in->m;
+    int nd = m->nd;
+    cplx *b = in->wx, *res = in->wv + 5 * (size_t)nd;
+    memcpy(b, x, (size_t)nd * sizeof(cplx));
+    band_solve(in->wD, nd, m->kl, in->piv, x);
+    refine(in->Kt, m->M, in->Ct, m->G, nd, m->kl, W, in->wD, in->piv, b, x, res);
+}
+
 static int build_X(rs_instance *in, double W, cplx *rows) {
     const rs_model *m = in->m;
     int nd = m->nd, kl = m->kl, r = m->r, nrow = in->nrow;
@@ -692,14 +734,14 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     bmv(m->M, nd, kl, W * W, in->Bw, x0);
     bmv(in->Ct, nd, kl, -I * W, in->Bw, x0);
     bmv(m->G, nd, kl, -I * W * W, in->Bw, x0);
-    band_solve(D, nd, kl, in->piv, x0);
+    solve_refined(in, W, x0);
     for (int i = 0; i < nd; ++i) x0[i] += in->Bw[i];
     /* D X0W = 2 W Fu - D_W X0, D_W = -2 W M + i (C + 2 W G) */
     for (int i = 0; i < nd; ++i) x0w[i] = 2 * W * in->Fu[i];
     bmv(m->M, nd, kl, 2 * W, x0, x0w);
     bmv(in->Ct, nd, kl, -I, x0, x0w);
     bmv(m->G, nd, kl, -2 * I * W, x0, x0w);
-    band_solve(D, nd, kl, in->piv, x0w);
+    solve_refined(in, W, x0w);
     /* D X0WW = 2 Fu - 2 D_W X0W - D_WW X0, D_WW = -2 M + 2 i G */
     for (int i = 0; i < nd; ++i) x0ww[i] = 2 * in->Fu[i];
     bmv(m->M, nd, kl, 4 * W, x0w, x0ww);
@@ -821,14 +863,16 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
     size_t der[6] = {nrow, nrow, nrow, r, r * r, 2 * nod};
     double w = 0;
     for (int b = 0; b < 6; ++b) {
-        double big = 0, dev = 0;
+        double big = 0, dev = 0;   /* squared magnitudes */
         size_t o = off[b];
         for (size_t k = 0; k < len[b]; ++k) {
             cplx f = 0.5 * (A[o + k] + B[o + k]) + 0.125 * dw * (A[o + der[b] + k] - B[o + der[b] + k]);
-            double e = cabs(f - C[o + k]), c = cabs(C[o + k]);
+            double e = norm2(f - C[o + k]), c = norm2(C[o + k]);
             if (e > dev) dev = e;
             if (c > big) big = c;
         }
+        dev = sqrt(dev);
+        big = sqrt(big);
         /* in units of the block's tolerance */
         if (big > 0 && dev / big / X_TOLS[b] > w) w = dev / big / X_TOLS[b];
     }
@@ -1932,6 +1976,13 @@ done:
 }
 
 const double *rs_outputs(const rs_instance *in) { return in->st + in->o_out; }
+
+int rs_table_entries(const rs_instance *in) {
+    int n = 0;
+    if (in && in->X)
+        for (int j = 0; j <= 2 * in->J; ++j) n += in->X[j] != NULL;
+    return n;
+}
 
 double rs_time(const rs_instance *in) { return in->st[in->o_cur + P_T]; }
 

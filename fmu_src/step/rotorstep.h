@@ -128,6 +128,10 @@ RS_API int rs_step(rs_instance *inst, double t, double h, const double *inputs,
 RS_API const double *rs_outputs(const rs_instance *inst);
 RS_API double rs_time(const rs_instance *inst);
 
+/* Diagnostics: speed-table entries (full-model synchronous response, reduced resolvent)
+ * built so far by the instance; they are built lazily as the speed visits the grid. */
+RS_API int rs_table_entries(const rs_instance *inst);
+
 /* Complete state (for FMI get/set/serialize FMU state): a flat byte copy. */
 RS_API size_t rs_state_size(const rs_instance *inst);
 RS_API int rs_get_state(const rs_instance *inst, void *buf, size_t size);

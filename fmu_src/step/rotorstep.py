@@ -136,6 +136,7 @@ def load_library(path=None) -> ctypes.CDLL:
         "rs_init": (i, [vp, ctypes.c_double, dp, dp]),
         "rs_step": (i, [vp, ctypes.c_double, ctypes.c_double, dp, dp]),
         "rs_outputs": (dp, [vp]),
+        "rs_table_entries": (i, [vp]),
         "rs_time": (ctypes.c_double, [vp]),
         "rs_state_size": (sz, [vp]),
         "rs_get_state": (i, [vp, vp, sz]),
@@ -234,6 +235,11 @@ class Step:
     def outputs(self) -> tuple:
         p = self._lib.rs_outputs(self._inst)
         return tuple(p[k] for k in range(self.layout.n_out))
+
+    @property
+    def table_entries(self) -> int:
+        """Speed-table entries built so far (diagnostics; built lazily as the speed moves)."""
+        return self._lib.rs_table_entries(self._inst)
 
     @property
     def time(self) -> float:
