@@ -132,9 +132,10 @@ def test_stiffer_bearings_need_more_modes():
 def test_near_rigid_supports_warn_and_keep_the_lowest_cutoff():
     """uniform_shaft's journals sit on 1e12 N/m: their static response lives in bearing modes
     far above 30 kHz, so no cutoff meets the share; raising it does not help, so the export
-    keeps 3 kHz (the modes of an explicit 3 kHz) and says so."""
+    keeps 3 kHz (the modes of an explicit 3 kHz) and says so.  The rotor is isotropic: the x
+    and y rows share the worst share to rounding, so the warning may name either."""
     system = RotorSystem(load_model("uniform_shaft"))
-    with pytest.warns(RuntimeWarning, match="no cutoff below 30000 Hz.*bearing1_x") as rec:
+    with pytest.warns(RuntimeWarning, match="no cutoff below 30000 Hz.*bearing1_[xy]") as rec:
         c = choose_cutoff(system)
     assert len(rec) == 1
     assert not c.met and c.cutoff_hz == 3000.0
