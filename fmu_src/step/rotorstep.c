@@ -324,6 +324,7 @@ struct rs_instance {
     /* derived at rs_init */
     int nod, nrow, r2;            /* output dofs, table rows (r + nod), 2r */
     int *od;                      /* output dof indices: probes u,v then journals u,v */
+    double *PhT;                  /* r x nod: Phi's rows at the output dofs, transposed */
     double *Kb, *Cb;              /* active bearing coefficients nb x 4 (0 when detached) */
     cplx *Fu, *Bw;                /* nd: unbalance phasor per W^2, bow phasor */
     double *Kt, *Ct;              /* total K and C (nd x nd) */
@@ -338,7 +339,8 @@ struct rs_instance {
     cplx *wRc;                    /* 4 r^2 + 12 r complex work (reduced_resolvent, build_X) */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
-    double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh */
+    double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
+                                     (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
     int *Kpiv;
@@ -397,7 +399,7 @@ static void free_tables(rs_instance *in) {
 
 static void free_derived(rs_instance *in) {
     free_tables(in);
-    free(in->od); free(in->Kb); free(in->Cb); free(in->Fu); free(in->Bw); free(in->Kt);
+    free(in->od); free(in->PhT); in->PhT = NULL; free(in->Kb); free(in->Cb); free(in->Fu); free(in->Bw); free(in->Kt);
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
@@ -1147,15 +1149,22 @@ static int propagator(rs_instance *in, double W, double h, double *e) {
     return RS_OK;
 }
 
-/* Propagator at propagator grid point j for the slot's step (built once). */
+/* Propagator at propagator grid point j for the slot's step (built once), stored
+ * transposed (entry (i, k) at k n + i): the step applies it column by column (axpy form,
+ * vectorised; a row-by-row dot product is one dependent chain of adds per row). */
 static const double *E_at(rs_instance *in, hslot_t *hs, int j) {
     if (hs->E[j]) return hs->E[j];
     int n = 2 * in->m->r;
-    double *e = malloc((size_t)n * n * sizeof(double));
+    size_t nn = (size_t)n * n;
+    double *e = malloc(2 * nn * sizeof(double)), *et = e + nn;
     if (!e) { fail(in, "out of memory"); return NULL; }
     if (propagator(in, (j - in->Je) * in->m->dWe, hs->h, e) != RS_OK) { free(e); return NULL; }
-    hs->E[j] = e;
-    return e;
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < n; ++k) et[(size_t)k * n + i] = e[(size_t)i * n + k];
+    memmove(e, et, nn * sizeof(double));
+    double *shrunk = realloc(e, nn * sizeof(double));
+    hs->E[j] = shrunk ? shrunk : e;
+    return hs->E[j];
 }
 
 static hslot_t *slot_for(rs_instance *in, double h) {
@@ -1221,6 +1230,7 @@ static int setup(rs_instance *in) {
     int nrow = in->nrow, n2 = 2 * r, nf = 2 * nb;
     size_t nn = (size_t)nd * nd, n2n2 = (size_t)n2 * n2;
     in->od = malloc((size_t)(in->nod ? in->nod : 1) * sizeof(int));
+    in->PhT = malloc((size_t)r * (in->nod ? in->nod : 1) * sizeof(double));
     in->Kb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
     in->Cb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
     in->Fu = calloc((size_t)nd, sizeof(cplx));
@@ -1270,7 +1280,7 @@ static int setup(rs_instance *in) {
     size_t ncell = (size_t)(2 * in->J) >> X_LMAX;
     in->Xlev = malloc(ncell);
     if (in->Xlev) memset(in->Xlev, -1, ncell);
-    if (!in->od || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
+    if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
         !in->wsc || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
@@ -1284,6 +1294,8 @@ static int setup(rs_instance *in) {
         in->od[2 * np + 2 * k] = 4 * (m->bnode[k] - 1);
         in->od[2 * np + 2 * k + 1] = 4 * (m->bnode[k] - 1) + 1;
     }
+    for (int k = 0; k < r; ++k)
+        for (int o = 0; o < in->nod; ++o) in->PhT[(size_t)k * in->nod + o] = m->phi[(size_t)in->od[o] * r + k];
     /* active bearings, total K and C */
     memcpy(in->Kt, m->Ksh, nn * sizeof(double));
     memcpy(in->Ct, m->Csh, nn * sizeof(double));
@@ -1494,16 +1506,19 @@ static void make_outputs(rs_instance *in, const double *d, const double *v, cons
                          double th, double kp, double rev) {
     const rs_model *m = in->m;
     int r = m->r, nf = 2 * m->nb, np = m->np;
-    double *q = in->wG, *qd = in->wG + in->nod;
-    for (int o = 0; o < in->nod; ++o) {
-        int dof = in->od[o];
+    double *restrict q = in->wG, *restrict qd = in->wG + in->nod;
+    int nod = in->nod;
+    for (int o = 0; o < nod; ++o) {
         double s = d[r + o], sv = v[r + o];
         const double *srow = in->Srow + (size_t)(r + o) * nf;
         for (int f = 0; f < nf; ++f) { s += srow[f] * F[f]; sv += srow[f] * dF[f]; }
-        const double *ph = m->phi + (size_t)dof * r;
-        for (int k = 0; k < r; ++k) { s += ph[k] * y[k]; sv += ph[k] * y[r + k]; }
         q[o] = s;
         qd[o] = sv;
+    }
+    for (int k = 0; k < r; ++k) {   /* + Phi_od y, column by column (vectorised) */
+        const double *restrict ph = in->PhT + (size_t)k * nod;
+        double yk = y[k], vk = y[r + k];
+        for (int o = 0; o < nod; ++o) { q[o] += ph[o] * yk; qd[o] += ph[o] * vk; }
     }
     for (int p = 0; p < 2 * np; ++p) out[p] = q[p];
     for (int k = 0; k < m->nb; ++k) {
@@ -1642,11 +1657,11 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             in->eW = Wm;
             in->eh = h;
         }
-        for (int i = 0; i < n2; ++i) {
-            const double *e = in->Ecur + (size_t)i * n2;
-            double sa = 0;
-            for (int k = 0; k < n2; ++k) sa += e[k] * y[k];
-            y1[i] = sa;
+        for (int i = 0; i < n2; ++i) y1[i] = 0.0;
+        for (int k = 0; k < n2; ++k) {   /* Ecur transposed (E_at): y1 += E[:, k] y[k] */
+            const double *restrict e = in->Ecur + (size_t)k * n2;
+            double yk = y[k];
+            for (int i = 0; i < n2; ++i) y1[i] += e[i] * yk;
         }
     }
     if (ramp) for (int k = 0; k < r; ++k) y1[k] += p[k];

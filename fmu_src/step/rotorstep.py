@@ -42,9 +42,13 @@ HERE = Path(__file__).resolve().parent
 SOURCES = ("rotorstep.c",)
 #: Optimisation flags of every build of the C step (the pythonfmu FMU's library, the native
 #: FMUs, the benchmarks): -O3 vectorises its elementwise table interpolation (SSE2, the x86-64
-#: baseline); -fno-math-errno lets sqrt/sincos inline (the step never reads errno).  Neither
-#: changes floating-point semantics.
-OPT_FLAGS = ("-O3", "-fno-math-errno")
+#: baseline); -fno-math-errno lets sqrt/sincos inline (the step never reads errno);
+#: -fcx-limited-range multiplies and divides complex numbers by the textbook formulas, without
+#: C99 Annex G's recovery of infinite results from NaN parts (a branch and a library call per
+#: product; the step's numbers are finite: its inputs are checked, and its complex divisors,
+#: the band LU's pivots, lie far inside 1e-150 .. 1e150).  Measured, 12-14 % off a run-up step,
+#: 33 % off a constant-speed one; the accuracy tests pass unchanged.
+OPT_FLAGS = ("-O3", "-fno-math-errno", "-fcx-limited-range")
 HEADER = "rotorstep.h"
 _TARGETS = {"linux64": "librotorstep.so", "win64": "rotorstep.dll"}
 
