@@ -51,7 +51,8 @@ def test_noise_study_figures(system):
         r"the resultant Norm error is ([\d.]+) % mean, ([\d.]+) % worst \(([\d.]+) / ([\d.]+) % "
         r"with relative weights\)")
     bias, = _find(r"slow-roll subtraction is biased by ([\d.]+) % on the Norm")
-    round_trip, = _find(r"Round trip without noise: coefficients back to ([\d.e-]+)\.")
+    round_trip, = _find(r"Round trip without noise: the coefficients come back to within "
+                        r"([\d.e-]+) \(rounding")
     truth = paper_size_truth(system.rotor.length)
     ecc = Excitation(ecc_x=truth.ecc_x, ecc_y=truth.ecc_y)
     for weighting, (m_pct, w_pct) in (("uniform", (mean, worst)),
@@ -60,7 +61,7 @@ def test_noise_study_figures(system):
                                    seeds=range(50), weighting=weighting).rows
         assert 100 * noisy.norm_error_mean == pytest.approx(m_pct, abs=0.05), weighting
         assert 100 * noisy.norm_error_max == pytest.approx(w_pct, abs=0.05), weighting
-        assert clean.coeff_error_max < 2 * round_trip
+        assert clean.coeff_error_max < round_trip
     sub, joint = noise_study(system, truth=truth, levels=((0.0, 0.0),), slow_roll_hz=20.0,
                              methods=("subtract", "joint"), seeds=range(1)).rows
     assert 100 * sub.norm_error_mean == pytest.approx(bias, abs=0.5)
