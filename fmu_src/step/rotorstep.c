@@ -520,7 +520,11 @@ static void band_solve(const cplx *a, int n, int kl, const int *piv, cplx *b) {
 /* One step of iterative refinement with the residual in extended precision:
  * x += D^-1 (b - D x), D = Kt - W^2 M + i W (Ct + W G) (band kl, dense storage), lu and piv
  * its band LU.  The band solves lose about cond(D) eps of the speed table entries (1e-6
- * relative on a 444-DOF shaft, cond ~2e12); one step brings them to ~1e-10.  r: n work. */
+ * relative on a 444-DOF shaft, cond ~2e12); one step brings them to ~1e-10.  r: n work.
+ * Extended means long double: 80-bit with gcc and mingw-w64 on x86-64.  Where it is no
+ * wider than double (another compiler, or a host process that runs the x87 unit at double
+ * precision) this is an ordinary refinement step: no worse than none, and such fine meshes
+ * then get the finer table spacing they had before. */
 static void refine(const double *Kt, const double *Mm, const double *Ct, const double *G,
                    int n, int kl, double W, const cplx *lu, const int *piv, const cplx *b,
                    cplx *x, cplx *r) {
