@@ -399,7 +399,8 @@ static void free_tables(rs_instance *in) {
 
 static void free_derived(rs_instance *in) {
     free_tables(in);
-    free(in->od); free(in->PhT); in->PhT = NULL; free(in->Kb); free(in->Cb); free(in->Fu); free(in->Bw); free(in->Kt);
+    free(in->od); free(in->Kb); free(in->Cb); free(in->Fu); free(in->Bw); free(in->Kt);
+    free(in->PhT); in->PhT = NULL;
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
@@ -705,8 +706,8 @@ static size_t x_entry_size(const rs_instance *in) {
 /* x = D(W)^-1 x with D's band LU in wD (build_X), refined once (refine); work: wx, wv + 5 nd.
  * Used for X0 and X0_W, whose midpoint checks (tolerances 1e-6 and 1e-5) the unrefined
  * solves' noise fails on fine meshes (every cell then at the finest spacing: 1677 instead of
- * 531 entries over a run-up of a 444-DOF shaft); the other blocks' tolerances are far above
- * their noise. */
+ * about 535 entries over a run-up of a 444-DOF shaft, tests/test_step_fine_mesh.py); the
+ * other blocks' tolerances are far above their noise. */
 static void solve_refined(rs_instance *in, double W, cplx *x) {
     const rs_model *m = in->m;
     int nd = m->nd;
@@ -1160,15 +1161,18 @@ static const double *E_at(rs_instance *in, hslot_t *hs, int j) {
     if (hs->E[j]) return hs->E[j];
     int n = 2 * in->m->r;
     size_t nn = (size_t)n * n;
-    double *e = malloc(2 * nn * sizeof(double)), *et = e + nn;
-    if (!e) { fail(in, "out of memory"); return NULL; }
-    if (propagator(in, (j - in->Je) * in->m->dWe, hs->h, e) != RS_OK) { free(e); return NULL; }
+    double *rows = malloc(nn * sizeof(double)), *e = malloc(nn * sizeof(double));
+    if (!rows || !e) { free(rows); free(e); fail(in, "out of memory"); return NULL; }
+    if (propagator(in, (j - in->Je) * in->m->dWe, hs->h, rows) != RS_OK) {
+        free(rows);
+        free(e);
+        return NULL;
+    }
     for (int i = 0; i < n; ++i)
-        for (int k = 0; k < n; ++k) et[(size_t)k * n + i] = e[(size_t)i * n + k];
-    memmove(e, et, nn * sizeof(double));
-    double *shrunk = realloc(e, nn * sizeof(double));
-    hs->E[j] = shrunk ? shrunk : e;
-    return hs->E[j];
+        for (int k = 0; k < n; ++k) e[(size_t)k * n + i] = rows[(size_t)i * n + k];
+    free(rows);
+    hs->E[j] = e;
+    return e;
 }
 
 static hslot_t *slot_for(rs_instance *in, double h) {
