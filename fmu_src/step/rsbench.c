@@ -4,9 +4,13 @@
  * Prints one line per figure, "name value": rs_init CPU time (s, first init of an instance:
  * table set-up) and ns per 1 ms step (median over REPEATS) for a constant speed, a run-up
  * with the speed derivative given, and the same run-up as samples (no derivatives).
- * Tables are warmed by a first pass, as in a long simulation.  Last, "cold": ns per step of
+ * Tables are warmed by a first pass, as in a long simulation.  Then "cold": ns per step of
  * a whole run-up 5 -> 180 Hz over 35 s (1 ms, derivatives) from a fresh instance, its speed
- * and propagator tables built on the way (median over REPEATS fresh instances).
+ * and propagator tables built on the way (median over REPEATS fresh instances).  Last, a
+ * yardstick of the machine itself, independent of the step: ns per product of a fixed
+ * 28 x 28 matrix with a vector (the size of the default rotor's propagator; median over
+ * REPEATS), so that figures measured on different days can be compared (this code and its
+ * flags stay fixed).
  */
 #include "rotorstep.h"
 
@@ -46,6 +50,26 @@ static double run(rs_instance *in, rs_layout_t l, int n, int mode, double *sink)
     return dt / n * 1e9;
 }
 
+/* The machine's yardstick: ns per y = A x, A 28 x 28 (column by column), fixed data. */
+static double yardstick_ns(double *sink) {
+    enum { N = 28, REPS = 200000 };
+    static double a[N * N], x[N], y[N];
+    for (int i = 0; i < N * N; ++i) a[i] = 1e-3 * (double)((i * 37) % 101) - 0.05;
+    for (int i = 0; i < N; ++i) x[i] = 1.0 / (1.0 + i);
+    double t0 = now();
+    for (int rep = 0; rep < REPS; ++rep) {
+        for (int i = 0; i < N; ++i) y[i] = 0.0;
+        for (int k = 0; k < N; ++k) {
+            double xk = x[k];
+            for (int i = 0; i < N; ++i) y[i] += a[k * N + i] * xk;
+        }
+        x[rep % N] = y[(rep + 1) % N] * 1e-3 + 1.0;   /* a dependence between products */
+    }
+    double dt = now() - t0;
+    for (int i = 0; i < N; ++i) *sink += y[i];
+    return dt / REPS * 1e9;
+}
+
 int main(int argc, char **argv) {
     if (argc < 4) { fprintf(stderr, "usage: rsbench MODEL N_STEPS REPEATS\n"); return 2; }
     char err[512];
@@ -82,6 +106,9 @@ int main(int argc, char **argv) {
     }
     qsort(v, (size_t)reps, sizeof(double), cmp);
     printf("runup_cold_ns_per_step %.6g\n", v[reps / 2]);
+    for (int r = 0; r < reps; ++r) v[r] = yardstick_ns(&sink);
+    qsort(v, (size_t)reps, sizeof(double), cmp);
+    printf("yardstick_matvec28_ns %.6g\n", v[reps / 2]);
     fprintf(stderr, "checksum %g\n", sink);
     free(v);
     rs_free(in);

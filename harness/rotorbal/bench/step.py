@@ -6,7 +6,10 @@
   trapezoid corrector); tables warmed by a first pass; median of 5 passes inside, 20000 steps
   each.  Also the CPU time of the first ``rs_init`` (table set-up), and ``runup_cold``: a
   whole run-up 5 -> 180 Hz over 35 s from a fresh instance, its tables built on the way
-  (median of 5 fresh instances).
+  (median of 5 fresh instances).  Last ``yardstick_matvec28_ns``, the machine's own speed
+  in the same process: ns per product of a fixed 28 x 28 matrix with a vector, code and
+  flags fixed, so that step figures of different days (this machine's speed varies by 2x
+  and more) can be compared in proportion.
 * ``step_setup``: wall time of ``rotorfe.export.export_model`` (modal basis, unit load shapes,
   file) for both meshes.
 """
