@@ -111,7 +111,8 @@ def test_steady_state_solves_the_model_data_on_a_fine_mesh(meshes, library, mesh
 
 def test_a_fine_mesh_needs_no_more_table_entries_than_the_default_mesh(meshes, library):
     """The same rotor, the same run-up (5 -> 180 Hz in 10 s, 1 ms): the tables follow the
-    physics, not the mesh.  Measured 535 entries on both meshes; before 535 and 1677."""
+    physics, not the mesh.  Measured 535 entries on both meshes; before the refinement, over
+    rsbench's 35 s run-up across the same speeds, 535 and 1677."""
     counts = {}
     for name in ("base", "fine"):
         _, path, node = meshes[name]

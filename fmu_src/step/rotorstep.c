@@ -536,7 +536,7 @@ static void refine(const double *Kt, const double *Mm, const double *Ct, const d
         for (int j = j0; j <= j1; ++j) {
             size_t ij = (size_t)i * n + j;
             long double ar = (long double)Kt[ij] - w2 * Mm[ij];
-            long double ai = W == 0.0 ? 0.0L : w * ((long double)Ct[ij] + w * G[ij]);
+            long double ai = w * ((long double)Ct[ij] + w * G[ij]);
             long double xr = creal(x[j]), xi = cimag(x[j]);
             sr -= ar * xr - ai * xi;
             si -= ar * xi + ai * xr;

@@ -46,8 +46,9 @@ SOURCES = ("rotorstep.c",)
 #: -fcx-limited-range multiplies and divides complex numbers by the textbook formulas, without
 #: C99 Annex G's recovery of infinite results from NaN parts (a branch and a library call per
 #: product; the step's numbers are finite: its inputs are checked, and its complex divisors,
-#: the band LU's pivots, lie far inside 1e-150 .. 1e150).  Measured, 12-14 % off a run-up step,
-#: 33 % off a constant-speed one; the accuracy tests pass unchanged.
+#: the band LU's pivots, lie far inside 1e-150 .. 1e150).  Counted with callgrind, 9 % fewer
+#: instructions per run-up step and 14 % per constant-speed step; the accuracy tests pass
+#: unchanged.
 OPT_FLAGS = ("-O3", "-fno-math-errno", "-fcx-limited-range")
 HEADER = "rotorstep.h"
 _TARGETS = {"linux64": "librotorstep.so", "win64": "rotorstep.dll"}
