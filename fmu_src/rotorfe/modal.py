@@ -211,9 +211,13 @@ def _sparse_eig(k, c, m_sp, n_modes):
 
     op = scipy.sparse.linalg.LinearOperator((2 * n, 2 * n), matvec=matvec, dtype=np.float64)
     n_ask = min(2 * n_modes + 8, 2 * n - 2)
+    # a fixed start vector: ARPACK's own is random, so the same call gave modes that differed
+    # from run to run in their last digits (residuals 1.3e-10 .. 1.4e-9 of the pencil's scale
+    # on a 164-DOF rotor); a seeded one gives the same modes every time
+    v0 = np.random.default_rng(0).standard_normal(2 * n)
     while True:
         try:
-            mu, z = scipy.sparse.linalg.eigs(op, k=n_ask, which="LM",
+            mu, z = scipy.sparse.linalg.eigs(op, k=n_ask, which="LM", v0=v0,
                                              ncv=min(2 * n_ask + 20, 2 * n))
         except scipy.sparse.linalg.ArpackNoConvergence as exc:
             # Repeated eigenvalues (isotropic rotor at rest) can stall the last Ritz pair:
