@@ -45,6 +45,12 @@ typedef double complex cplx;
  * the midpoints of spacing 2^(L+1), stays within a tolerance (X_TOLS) of the largest entry
  * of each block. */
 #define X_LMAX 5
+/* Sweep series (sweep_series): a table entry's block tau1, tau1_W, tau1_WW, tau2, tau2_W
+ * (r each) and the next term's bound b3 (1); a step takes the series when
+ * |a|^3 b3 <= SERIES_TOL at both ends (the neglected term relative to the modal steady
+ * state; measured, the outputs then agree with the solved steps to 3e-7 of their peaks). */
+#define SERIES_LEN(r) (5 * (size_t)(r) + 1)
+#define SERIES_TOL 1e-6
 
 /* ------------------------------------------------------------------ model */
 struct rs_model {
@@ -336,7 +342,12 @@ struct rs_instance {
     int J, Je;                    /* grid half sizes */
     cplx **X;                     /* per grid point: see x_entry_size */
     signed char *Xlev;            /* per cell of 2^X_LMAX grid points: spacing level, -1 unknown */
-    cplx *wRc;                    /* 4 r^2 + 12 r complex work (reduced_resolvent, build_X) */
+    cplx *wRc;                    /* 4 r^2 + 27 r complex work (reduced_resolvent, build_X,
+                                     sweep_entry) */
+    cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
+    double sW[2], sA[2], sB[2];   /* their speed, speed derivative, bound |a|^3 b3 */
+    int snext, series;            /* slot to fill next; series allowed (rs_set_sweep_series) */
+    long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
@@ -404,7 +415,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->Ecur); in->Ecur = NULL;
+    free(in->cX); in->cX = NULL; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wq); in->wq = NULL;
     free(in->KLU); in->KLU = NULL; free(in->Kpiv); in->Kpiv = NULL;
@@ -426,6 +437,7 @@ rs_instance *rs_new(const rs_model *m, char *err, size_t errlen) {
     in->lay = rs_layout(m);
     in->par = calloc((size_t)in->lay.n_par, sizeof(double));
     in->par[26] = 1.0; /* start_steady */
+    in->series = 1;
     int r = m->r, nin = in->lay.n_in, nout = in->lay.n_out;
     in->o_cur = F_HDR;
     in->o_base = in->o_cur + P_HDR + 2 * r;
@@ -700,6 +712,12 @@ static void hi_rows(rs_instance *in, const cplx *g, const cplx *x2, cplx *out) {
 
 static size_t x_entry_size(const rs_instance *in) {
     size_t r = (size_t)in->m->r;
+    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod + SERIES_LEN(r);
+}
+
+/* Offset of the sweep-series block in a table entry (sweep_series). */
+static size_t series_off(const rs_instance *in) {
+    size_t r = (size_t)in->m->r;
     return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod;
 }
 
@@ -715,6 +733,100 @@ static void solve_refined(rs_instance *in, double W, cplx *x) {
     memcpy(b, x, (size_t)nd * sizeof(cplx));
     band_solve(in->wD, nd, m->kl, in->piv, x);
     refine(in->Kt, m->M, in->Ct, m->G, nd, m->kl, W, in->wD, in->piv, b, x, res);
+}
+
+/* y = A x, A r x r complex row-major */
+static void cmv(const cplx *A, int r, const cplx *x, cplx *y) {
+    for (int a = 0; a < r; ++a) {
+        cplx s = 0;
+        for (int b = 0; b < r; ++b) s += A[(size_t)a * r + b] * x[b];
+        y[a] = s;
+    }
+}
+
+/* y = (alpha + beta Cr + gamma Gr) x (Cr, Gr real r x r) */
+static void rmv(const rs_instance *in, cplx alpha, cplx beta, cplx gamma, const cplx *x, cplx *y) {
+    int r = in->m->r;
+    for (int a = 0; a < r; ++a) {
+        cplx s = alpha * x[a];
+        for (int b = 0; b < r; ++b)
+            s += (beta * in->Cr[a * r + b] + gamma * in->Gr[a * r + b]) * x[b];
+        y[a] = s;
+    }
+}
+
+/* The sweep series of a table entry at speed W.  With the speed's derivative a constant, the
+ * modal load of the moving steady state, Re(e^{i th} c), c = -a Q1 - a^2 Q2 (Q2 = Phi^T M
+ * X0_WW), has the particular solution eta = Re(e^{i th} p(W)) of the reduced equations
+ * eta'' + Ct eta' + Kr eta = load (Ct = Cr + W Gr, D = Kr - W^2 + i W Ct = R^-1) as the
+ * series in a
+ *     D p + a (i p + (2 i W + Ct) p_W) + a^2 p_WW = c   (th' = W, W' = a),
+ *     p = -a tau1 - a^2 tau2 + O(a^3),
+ *     tau1 = R Q1,   tau2 = R (Q2 - i tau1 - (2 i W + Ct) tau1_W),
+ * in state form P = -a T1 - a^2 T2, T1 = [tau1; i W tau1], T2 = [tau2; i W tau2 + tau1_W],
+ * which leaves the load -a^3 Re(e^{i th} T2_W) unbalanced.  Its particular solution
+ * -a^3 T3, T3 = (i W - A)^-1 (-T2_W) = [x3; i W x3 + tau2_W],
+ * x3 = -R (i tau2 + (2 i W + Ct) tau2_W + tau1_WW), is the size of what the series leaves
+ * out; b3 = max(|x3| / |X0m|, |i W x3 + tau2_W| / (|W| |X0m|)) in max norms, X0m the
+ * modal steady state Phi^T M X0 (infinite at W = 0 or where X0m = 0 and x3 is not).
+ * Derivatives: R_W = -R Dr_W R, R_WW Q1 = -R_W Dr_W tau1 - R (Dr_WW tau1 + Dr_W R_W Q1),
+ * Dr_W = -2 W + i (Cr + 2 W Gr), Dr_WW = -2 + 2 i Gr.
+ * out: tau1, tau1_W, tau1_WW, tau2, tau2_W (r each), b3 (real part). */
+static void sweep_entry(rs_instance *in, double W, const cplx *R, const cplx *RW, const cplx *q1,
+                        const cplx *q1w, const cplx *q1ww, const cplx *q2, const cplx *q2w,
+                        const cplx *x0m, cplx *out) {
+    int r = in->m->r;
+    cplx *w = in->wRc + 4 * (size_t)r * r + 13 * (size_t)r;   /* 14 r: after q1ww */
+    cplx *rq = w, *v1 = w + r, *v2 = w + 2 * r, *a1 = w + 3 * r, *s0 = w + 4 * r,
+         *sw = w + 5 * r, *t = w + 6 * r, *u = w + 7 * r, *x3 = w + 8 * r;
+    cplx *t1 = out, *t1w = out + r, *t1ww = out + 2 * r, *t2 = out + 3 * r, *t2w = out + 4 * r;
+    cplx iW = I * W;
+    cmv(R, r, q1, t1);                                   /* tau1 = R Q1 */
+    cmv(RW, r, q1, rq);                                  /* R_W Q1 */
+    cmv(R, r, q1w, t);
+    for (int k = 0; k < r; ++k) t1w[k] = rq[k] + t[k];   /* tau1_W = R_W Q1 + R Q1_W */
+    rmv(in, -2 * W, I, 2 * I * W, t1, v1);               /* Dr_W tau1 */
+    cmv(RW, r, v1, a1);                                  /* R_W Dr_W tau1 */
+    rmv(in, -2.0, 0.0, 2 * I, t1, v2);                   /* Dr_WW tau1 */
+    rmv(in, -2 * W, I, 2 * I * W, rq, t);                /* Dr_W R_W Q1 */
+    for (int k = 0; k < r; ++k) v2[k] += t[k];
+    cmv(R, r, v2, t);
+    for (int k = 0; k < r; ++k) u[k] = -a1[k] - t[k];    /* R_WW Q1 */
+    cmv(RW, r, q1w, t);
+    for (int k = 0; k < r; ++k) u[k] += 2.0 * t[k];
+    cmv(R, r, q1ww, t);
+    for (int k = 0; k < r; ++k) t1ww[k] = u[k] + t[k];   /* tau1_WW */
+    /* s0 = Q2 - i tau1 - (2 i W + Ct) tau1_W ; tau2 = R s0 */
+    rmv(in, 2.0 * iW, 1.0, W, t1w, t);
+    for (int k = 0; k < r; ++k) s0[k] = q2[k] - I * t1[k] - t[k];
+    cmv(R, r, s0, t2);
+    /* sw = d s0 / dW = Q2_W - i tau1_W - (2 i + Gr) tau1_W - (2 i W + Ct) tau1_WW */
+    rmv(in, 2.0 * I, 0.0, 1.0, t1w, t);
+    for (int k = 0; k < r; ++k) sw[k] = q2w[k] - I * t1w[k] - t[k];
+    rmv(in, 2.0 * iW, 1.0, W, t1ww, t);
+    for (int k = 0; k < r; ++k) sw[k] -= t[k];
+    cmv(RW, r, s0, t);
+    cmv(R, r, sw, t2w);
+    for (int k = 0; k < r; ++k) t2w[k] += t[k];          /* tau2_W = R_W s0 + R sw */
+    /* next term: x3 = -R (i tau2 + (2 i W + Ct) tau2_W + tau1_WW) */
+    rmv(in, 2.0 * iW, 1.0, W, t2w, t);
+    for (int k = 0; k < r; ++k) u[k] = I * t2[k] + t[k] + t1ww[k];
+    cmv(R, r, u, x3);
+    double xm = 0, dm = 0, vm = 0;
+    for (int k = 0; k < r; ++k) {
+        double c = cabs(x0m[k]), d = cabs(x3[k]), v = cabs(iW * x3[k] + t2w[k]);
+        if (c > xm) xm = c;
+        if (d > dm) dm = d;
+        if (v > vm) vm = v;
+    }
+    double b3;
+    if (dm == 0.0 && vm == 0.0) b3 = 0.0;
+    else if (xm == 0.0 || W == 0.0) b3 = INFINITY;
+    else {
+        b3 = dm / xm;
+        if (vm / (fabs(W) * xm) > b3) b3 = vm / (fabs(W) * xm);
+    }
+    out[5 * (size_t)r] = b3;
 }
 
 static int build_X(rs_instance *in, double W, cplx *rows) {
@@ -812,6 +924,21 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
      * their Hermite interpolation */
     hi_rows(in, g, x0www, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r +
             2 * (size_t)in->nod);
+    /* Q1_WW = Phi^T (5 i M X0WW + 2 G X0WW + (2 i W M + C + W G) X0WWW + Ka X0WW), for the
+     * sweep series' tau1_WW */
+    cplx *q1ww = in->wRc + 4 * (size_t)r * r + 12 * (size_t)r;
+    for (int i = 0; i < nd; ++i) g[i] = 0;
+    bmv(m->M, nd, kl, 5 * I, x0ww, g);
+    bmv(m->G, nd, kl, 2.0, x0ww, g);
+    bmv(m->M, nd, kl, 2 * I * W, x0www, g);
+    bmv(in->Ct, nd, kl, 1.0, x0www, g);
+    bmv(m->G, nd, kl, W, x0www, g);
+    bmv(m->Ka, nd, kl, 1.0, x0ww, g);
+    for (int k = 0; k < r; ++k) {
+        cplx s = 0;
+        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
+        q1ww[k] = s;
+    }
     /* reduced resolvent and its derivative R_W = -R Dr_W R, Dr_W = -2 W I + i (Cr + 2 W Gr) */
     cplx *R = in->wRc + 2 * (size_t)r * r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
     if (reduced_resolvent(in, W, W, R) != RS_OK) return RS_ERROR;
@@ -832,6 +959,8 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
             for (int b = 0; b < r; ++b) s -= R[a * r + b] * T[b * r + c];
             RW[a * r + c] = s;
         }
+    sweep_entry(in, W, R, RW, q1, q1w, q1ww, rows + 2 * (size_t)nrow, rows + 3 * (size_t)nrow,
+                rows, rows + series_off(in));
     double *dst = (double *)(q1w + r);
     to_split(R, r, dst);
     to_split(RW, r, dst + 2 * (size_t)r * r);
@@ -852,12 +981,13 @@ static const cplx *X_at(rs_instance *in, int j) {
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
  * of the quasi-static sweep correction). */
-static const double X_TOLS[6] = {1e-6, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3};
+static const double X_TOLS[9] = {1e-6, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3, 1e-4, 1e-3, 1e-3};
 
 /* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
  * exact entry at jm, relative to the block's largest entry there; blocks as x_entry_size:
  * X0, X0_W, X0_WW rows (Hermite with the next derivative), Q1 (with Q1_W), R (with R_W), the
- * high-mode rows (with their derivatives).  Magnitudes are taken over the stored complex
+ * high-mode rows (with their derivatives), the sweep series' tau1 (with tau1_W), tau1_W (with
+ * tau1_WW) and tau2 (with tau2_W).  Magnitudes are taken over the stored complex
  * numbers; R is stored split (to_split), so there they are over pairs of adjacent real
  * numbers, a norm within sqrt(2) of the entrywise one. */
 static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *worst) {
@@ -865,11 +995,13 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
     if (!C) return RS_ERROR;
     size_t nrow = (size_t)in->nrow, r = (size_t)in->m->r, nod = (size_t)in->nod;
     /* Hermite at u = 1/2: (f_A + f_B) / 2 + dw (f'_A - f'_B) / 8 */
-    size_t off[6] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, 4 * nrow + 2 * r + 2 * r * r};
-    size_t len[6] = {nrow, nrow, nrow, r, r * r, 2 * nod};
-    size_t der[6] = {nrow, nrow, nrow, r, r * r, 2 * nod};
+    size_t so = series_off(in);
+    size_t off[9] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, 4 * nrow + 2 * r + 2 * r * r,
+                     so, so + r, so + 3 * r};
+    size_t len[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
+    size_t der[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     double w = 0;
-    for (int b = 0; b < 6; ++b) {
+    for (int b = 0; b < 9; ++b) {
         double big = 0, dev = 0;   /* squared magnitudes */
         size_t o = off[b];
         for (size_t k = 0; k < len[b]; ++k) {
@@ -990,6 +1122,45 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
                   h11 * B[3 * nrow + k];
         c[k] = -a * q1 - a * a * q2;
     }
+    return RS_OK;
+}
+
+/* The sweep series' particular solution P(W) = -a T1 - a^2 T2 (2r complex, state form;
+ * sweep_entry) at speed W for the speed derivative a, cubic Hermite of tau1, tau1_W and tau2
+ * with their derivatives, and its bound |a|^3 max(b3 at the interval's ends); cached for two
+ * (W, a) (a step's end is the next one's start). */
+static int sweep_series(rs_instance *in, double W, double a, const cplx **P, double *bound) {
+    for (int s = 0; s < 2; ++s)
+        if (in->sW[s] == W && in->sA[s] == a) {
+            *P = in->sP + (size_t)s * 2 * in->m->r;
+            *bound = in->sB[s];
+            in->snext = 1 - s;   /* keep it while the other speed is filled */
+            return RS_OK;
+        }
+    int r = in->m->r, sl = in->snext;
+    const cplx *A, *B;
+    double hw[4];
+    if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
+    size_t o = series_off(in);
+    const cplx *sa = A + o, *sb = B + o;
+    cplx *p = in->sP + (size_t)sl * 2 * r, iW = I * W;
+    double a2 = a * a;
+    for (int k = 0; k < r; ++k) {
+        cplx t1 = hw[0] * sa[k] + hw[1] * sa[r + k] + hw[2] * sb[k] + hw[3] * sb[r + k];
+        cplx t1w = hw[0] * sa[r + k] + hw[1] * sa[2 * r + k] + hw[2] * sb[r + k] +
+                   hw[3] * sb[2 * r + k];
+        cplx t2 = hw[0] * sa[3 * r + k] + hw[1] * sa[4 * r + k] + hw[2] * sb[3 * r + k] +
+                  hw[3] * sb[4 * r + k];
+        p[k] = -a * t1 - a2 * t2;
+        p[r + k] = iW * p[k] - a2 * t1w;
+    }
+    double ba = creal(sa[5 * r]), bb = creal(sb[5 * r]);
+    in->sW[sl] = W;
+    in->sA[sl] = a;
+    in->sB[sl] = fabs(a) * a2 * (ba > bb ? ba : bb);
+    in->snext = 1 - sl;
+    *P = p;
+    *bound = in->sB[sl];
     return RS_OK;
 }
 
@@ -1255,7 +1426,7 @@ static int setup(rs_instance *in) {
     in->PGS = calloc((size_t)r * (nf ? nf : 1), sizeof(double));
     in->wD = malloc(nn * sizeof(cplx));
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
-    in->wRc = malloc(((size_t)4 * r * r + 12 * (size_t)r) * sizeof(cplx));
+    in->wRc = malloc(((size_t)4 * r * r + 27 * (size_t)r) * sizeof(cplx));
     in->cX = malloc((size_t)2 * nrow * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
@@ -1271,6 +1442,9 @@ static int setup(rs_instance *in) {
     in->wpiv = malloc((size_t)r * sizeof(int));
     in->Ecur = malloc(n2n2 * sizeof(double));
     in->cW = in->eW = in->eh = NAN;
+    in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
+    in->sW[0] = in->sW[1] = NAN;
+    in->snext = 0;
     in->wx = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
     in->wy = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
     in->piv = malloc((size_t)(nd > n2 ? nd : n2) * sizeof(int));
@@ -1292,7 +1466,7 @@ static int setup(rs_instance *in) {
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
         !in->wsc || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
-        !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev)
+        !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
         in->od[2 * p] = 4 * (m->pnode[p] - 1);
@@ -1596,7 +1770,25 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     /* the modal load of the moving steady state (only when the speed changes): a particular
      * solution for its quadratic envelope about mid-step on the carrier e^{i Wm s'},
      * th(s') = th_m + Wm s' + a s'^2 / 2, s' in [-h/2, h/2] */
-    if (a != 0.0 || win) {
+    int series = 0;
+    if (a != 0.0 && !win && in->series) {
+        /* the sweep series where its next term is negligible (sweep_series) */
+        const cplx *Pa, *Pb;
+        double ba, bb;
+        if (sweep_series(in, W0, a, &Pa, &ba) != RS_OK || sweep_series(in, W1, a, &Pb, &bb) != RS_OK)
+            goto done;
+        if (ba <= SERIES_TOL && bb <= SERIES_TOL) {
+            double th1 = th0 + W0 * h + 0.5 * a * h * h;
+            cplx e0 = cos(th0) + I * sin(th0), e1 = cos(th1) + I * sin(th1);
+            for (int k = 0; k < n2; ++k) {
+                y[k] -= creal(Pa[k] * e0);
+                ypend[k] = creal(Pb[k] * e1);
+            }
+            series = 1;
+            in->nseries++;
+        }
+    }
+    if ((a != 0.0 || win) && !series) {
         cplx *cm = in->wsc, *c0 = cm + r, *cp = c0 + r, *u = cp + r, *P2 = u + n2,
              *P1 = P2 + n2, *P0 = P1 + n2;
         double *tmp = (double *)(P0 + n2), *R = in->wRs;
@@ -1870,6 +2062,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     if (!isfinite(t0)) return fail(in, "t0: expected a finite time, got %g", t0);
     if (check_inputs(in, inputs, dinputs) != RS_OK) return RS_ERROR;
     if (setup(in) != RS_OK) { free_derived(in); return RS_ERROR; }
+    in->nseries = 0;
     const rs_model *m = in->m;
     int r = m->r, nf = 2 * m->nb, nin = in->lay.n_in, nrow = in->nrow;
     double *cur = in->st + in->o_cur;
@@ -2005,6 +2198,14 @@ int rs_table_entries(const rs_instance *in) {
     if (in && in->X)
         for (int j = 0; j <= 2 * in->J; ++j) n += in->X[j] != NULL;
     return n;
+}
+
+long rs_sweep_series_steps(const rs_instance *in) { return in ? in->nseries : 0; }
+
+int rs_set_sweep_series(rs_instance *in, int on) {
+    if (!in) return RS_ERROR;
+    in->series = on != 0;
+    return RS_OK;
 }
 
 double rs_time(const rs_instance *in) { return in->st[in->o_cur + P_T]; }

@@ -132,6 +132,14 @@ RS_API double rs_time(const rs_instance *inst);
  * built so far by the instance; they are built lazily as the speed visits the grid. */
 RS_API int rs_table_entries(const rs_instance *inst);
 
+/* Speed changes: where the sweep series' next term is negligible (|a|^3 b3 <= 1e-6 of the
+ * modal steady state at both ends of the step, README "The C time step") a step takes the
+ * moving steady state's particular solution from the series' tables instead of solving for
+ * it (the same physics; on by default).  rs_set_sweep_series(inst, 0) turns it off (every
+ * such step solves); rs_sweep_series_steps counts the steps that took it since rs_init. */
+RS_API int rs_set_sweep_series(rs_instance *inst, int on);
+RS_API long rs_sweep_series_steps(const rs_instance *inst);
+
 /* Complete state (for FMI get/set/serialize FMU state): a flat byte copy. */
 RS_API size_t rs_state_size(const rs_instance *inst);
 RS_API int rs_get_state(const rs_instance *inst, void *buf, size_t size);

@@ -142,6 +142,8 @@ def load_library(path=None) -> ctypes.CDLL:
         "rs_step": (i, [vp, ctypes.c_double, ctypes.c_double, dp, dp]),
         "rs_outputs": (dp, [vp]),
         "rs_table_entries": (i, [vp]),
+        "rs_set_sweep_series": (i, [vp, i]),
+        "rs_sweep_series_steps": (ctypes.c_long, [vp]),
         "rs_time": (ctypes.c_double, [vp]),
         "rs_state_size": (sz, [vp]),
         "rs_get_state": (i, [vp, vp, sz]),
@@ -245,6 +247,15 @@ class Step:
     def table_entries(self) -> int:
         """Speed-table entries built so far (diagnostics; built lazily as the speed moves)."""
         return self._lib.rs_table_entries(self._inst)
+
+    @property
+    def sweep_series_steps(self) -> int:
+        """Steps since init that took the sweep series (diagnostics; README "The C time step")."""
+        return self._lib.rs_sweep_series_steps(self._inst)
+
+    def set_sweep_series(self, on: bool) -> None:
+        """Allow (default) or forbid the sweep series; forbidden, every speed change solves."""
+        self._check(self._lib.rs_set_sweep_series(self._inst, 1 if on else 0))
 
     @property
     def time(self) -> float:
