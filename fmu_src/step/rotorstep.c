@@ -1072,7 +1072,8 @@ static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B,
  * vel v[nrow] = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives. */
 static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
     int nrow = in->nrow;
-    cplx *X0c = in->cX, *X0Wc = in->cX + nrow;
+    int r = in->m->r, nod = in->nod;
+    cplx *X0c = in->cX, *X0Wc = in->cX + nrow, *G1c = X0Wc + nrow, *G2c = G1c + nod;
     if (W != in->cW) {   /* interpolate once per speed (the next step starts at this speed) */
         const cplx *A, *B;
         double hw[4];
@@ -1083,6 +1084,13 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
             X0Wc[k] = h00 * A[nrow + k] + h10 * A[2 * nrow + k] + h01 * B[nrow + k] +
                       h11 * B[2 * nrow + k];
         }
+        /* the high-mode rows of the sweep load (a and a^2 terms) */
+        size_t o = 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r, ow = o + 2 * (size_t)nod;
+        for (int k = 0; k < nod; ++k) {
+            G1c[k] = h00 * A[o + k] + h10 * A[ow + k] + h01 * B[o + k] + h11 * B[ow + k];
+            G2c[k] = h00 * A[o + nod + k] + h10 * A[ow + nod + k] + h01 * B[o + nod + k] +
+                     h11 * B[ow + nod + k];
+        }
         in->cW = W;
     }
     cplx e = cos(th) + I * sin(th), iwe = I * W * e, ae = a * e;
@@ -1091,16 +1099,8 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
         v[k] = creal(X0c[k] * iwe + X0Wc[k] * ae);
     }
     if (a != 0.0) {   /* static high-mode response to the sweep load, output rows */
-        int r = in->m->r, nod = in->nod;
-        const cplx *A, *B;
-        double hw[4];
-        if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
-        size_t o = 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r, ow = o + 2 * (size_t)nod;
         for (int k = 0; k < nod; ++k) {
-            cplx g1 = hw[0] * A[o + k] + hw[1] * A[ow + k] + hw[2] * B[o + k] + hw[3] * B[ow + k];
-            cplx g2 = hw[0] * A[o + nod + k] + hw[1] * A[ow + nod + k] + hw[2] * B[o + nod + k] +
-                      hw[3] * B[ow + nod + k];
-            cplx q = -a * g1 - a * a * g2;
+            cplx q = -a * G1c[k] - a * a * G2c[k];
             d[r + k] += creal(q * e);
             v[r + k] += creal(q * iwe);
         }
@@ -1427,7 +1427,7 @@ static int setup(rs_instance *in) {
     in->wD = malloc(nn * sizeof(cplx));
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
     in->wRc = malloc(((size_t)4 * r * r + 27 * (size_t)r) * sizeof(cplx));
-    in->cX = malloc((size_t)2 * nrow * sizeof(cplx));
+    in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
     in->wsc = malloc(14 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp */
@@ -1849,19 +1849,29 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
          * solution stays of the size of the response, so the interpolated E is consistent
          * enough with the exact resolvent (measured against E computed exactly at Wm: the
          * 5e6..5e8 N/m rows agree to 4 digits, at a fifth of the cost with 30 modes) */
-        if (Wm != in->eW || h != in->eh) {   /* E(Wm) = (1 - ue) E_j + ue E_j+1, kept */
+        for (int i = 0; i < n2; ++i) y1[i] = 0.0;
+        if (a != 0.0) {   /* the speed moves: (1 - ue) E_j y + ue E_j+1 y, E not formed */
             const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
             if (!Eb) goto done;
-            size_t nn2 = (size_t)n2 * n2;
-            for (size_t i = 0; i < nn2; ++i) in->Ecur[i] = Ea[i] + ue * (Eb[i] - Ea[i]);
-            in->eW = Wm;
-            in->eh = h;
-        }
-        for (int i = 0; i < n2; ++i) y1[i] = 0.0;
-        for (int k = 0; k < n2; ++k) {   /* Ecur transposed (E_at): y1 += E[:, k] y[k] */
-            const double *restrict e = in->Ecur + (size_t)k * n2;
-            double yk = y[k];
-            for (int i = 0; i < n2; ++i) y1[i] += e[i] * yk;
+            for (int k = 0; k < n2; ++k) {   /* transposed (E_at): columns */
+                const double *restrict ea = Ea + (size_t)k * n2, *restrict eb = Eb + (size_t)k * n2;
+                double ca = (1.0 - ue) * y[k], cb = ue * y[k];
+                for (int i = 0; i < n2; ++i) y1[i] += ea[i] * ca + eb[i] * cb;
+            }
+        } else {
+            if (Wm != in->eW || h != in->eh) {   /* E(Wm) = (1 - ue) E_j + ue E_j+1, kept */
+                const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
+                if (!Eb) goto done;
+                size_t nn2 = (size_t)n2 * n2;
+                for (size_t i = 0; i < nn2; ++i) in->Ecur[i] = Ea[i] + ue * (Eb[i] - Ea[i]);
+                in->eW = Wm;
+                in->eh = h;
+            }
+            for (int k = 0; k < n2; ++k) {   /* Ecur transposed (E_at): y1 += E[:, k] y[k] */
+                const double *restrict e = in->Ecur + (size_t)k * n2;
+                double yk = y[k];
+                for (int i = 0; i < n2; ++i) y1[i] += e[i] * yk;
+            }
         }
     }
     if (ramp) for (int k = 0; k < r; ++k) y1[k] += p[k];
