@@ -20,6 +20,8 @@
  * its derivative), the rest by the exact exponential E = expm(A(Wm) h) of the reduced system
  * (tabulated per step size on a coarser speed grid, linear between grid points).  Steps in
  * which the speed changes by more than two table spacings are cut into equal sub-steps.
+ * Where the sweep is slow against the resonances nearby, the 1X particular solution comes
+ * from a series in a instead (sweep_entry, sweep_series), with no resolvent work.
  * The reduced state z (modal displacement and velocity of the whole response) is continuous;
  * the transient takes up every change of the quasi-static parts.
  */
