@@ -608,17 +608,38 @@ static void lu_real_solve(const double *a, int n, const int *piv, double *b, int
         }
 }
 
+/* c = a b (n x n, row-major).  Tiles of 4 x 4 entries of c held in registers over the
+ * whole sum (the products of expm dominate a propagator's cost); each entry's sum runs over
+ * k in order, as in the plain triple loop, so the result is the same to the bit. */
 static void matmul(const double *a, const double *b, double *c, int n) {
-    for (int i = 0; i < n; ++i) {
-        double *ci = c + (size_t)i * n;
-        for (int j = 0; j < n; ++j) ci[j] = 0.0;
-        for (int k = 0; k < n; ++k) {
-            double aik = a[(size_t)i * n + k];
-            if (aik == 0.0) continue;
-            const double *bk = b + (size_t)k * n;
-            for (int j = 0; j < n; ++j) ci[j] += aik * bk[j];
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        const double *a0 = a + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        int j = 0;
+        for (; j + 4 <= n; j += 4) {
+            double t[4][4] = {{0}};
+            for (int k = 0; k < n; ++k) {
+                const double *bk = b + (size_t)k * n + j;
+                double x[4] = {a0[k], a1[k], a2[k], a3[k]};
+                for (int p = 0; p < 4; ++p)
+                    for (int q = 0; q < 4; ++q) t[p][q] += x[p] * bk[q];
+            }
+            for (int p = 0; p < 4; ++p)
+                for (int q = 0; q < 4; ++q) c[(size_t)(i + p) * n + j + q] = t[p][q];
         }
+        for (; j < n; ++j)
+            for (int p = 0; p < 4; ++p) {
+                double t = 0.0;
+                for (int k = 0; k < n; ++k) t += a[(size_t)(i + p) * n + k] * b[(size_t)k * n + j];
+                c[(size_t)(i + p) * n + j] = t;
+            }
     }
+    for (; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double t = 0.0;
+            for (int k = 0; k < n; ++k) t += a[(size_t)i * n + k] * b[(size_t)k * n + j];
+            c[(size_t)i * n + j] = t;
+        }
 }
 
 /* Matrix exponential by Pade(13) scaling and squaring (Higham 2005).  a (n x n) is
@@ -1685,17 +1706,24 @@ static void eff_force(const rs_instance *in, const double *inp, double *F) {
 
 /* Outputs at the end state: z (2r), steady rows d, v at (W, a, th), forces F, dF, inputs at
  * the end (for base motion), transient y (2r). */
+/* 1 when x[0..n) are all zero (the static force terms are then skipped: adding exact zeros). */
+static int all_zero(const double *x, int n) {
+    for (int i = 0; i < n; ++i) if (x[i] != 0.0) return 0;
+    return 1;
+}
+
 static void make_outputs(rs_instance *in, const double *d, const double *v, const double *F,
                          const double *dF, const double *y, const double *inp_end, double *out,
                          double th, double kp, double rev) {
     const rs_model *m = in->m;
     int r = m->r, nf = 2 * m->nb, np = m->np;
     double *restrict q = in->wG, *restrict qd = in->wG + in->nod;
-    int nod = in->nod;
+    int nod = in->nod, fz = all_zero(F, nf) && all_zero(dF, nf);
     for (int o = 0; o < nod; ++o) {
         double s = d[r + o], sv = v[r + o];
         const double *srow = in->Srow + (size_t)(r + o) * nf;
-        for (int f = 0; f < nf; ++f) { s += srow[f] * F[f]; sv += srow[f] * dF[f]; }
+        if (!fz)
+            for (int f = 0; f < nf; ++f) { s += srow[f] * F[f]; sv += srow[f] * dF[f]; }
         q[o] = s;
         qd[o] = sv;
     }
@@ -1742,12 +1770,14 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     eff_force(in, din, dF);   /* slopes: the same linear map (speed slot unused) */
     for (int f = 0; f < nf; ++f) F1[f] = F0[f] + dF[f] * h;
     for (int i = 0; i < nin; ++i) iend[i] = inp[i] + din[i] * h;
+    int fz = all_zero(F0, nf) && all_zero(dF, nf);   /* no force terms (F1 = 0 too) */
     /* transient at the start */
     const double *z0 = src + P_HDR;
     for (int k = 0; k < r; ++k) {
         double sd = d[k], sv = v[k];
         const double *srow = in->Srow + (size_t)k * nf;
-        for (int f = 0; f < nf; ++f) { sd += srow[f] * F0[f]; sv += srow[f] * dF[f]; }
+        if (!fz)
+            for (int f = 0; f < nf; ++f) { sd += srow[f] * F0[f]; sv += srow[f] * dF[f]; }
         y[k] = z0[k] - sd;
         y[r + k] = z0[r + k] - sv;
     }
@@ -1906,7 +1936,8 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     for (int k = 0; k < r; ++k) {
         double sd = d1[k], sv = v1[k];
         const double *srow = in->Srow + (size_t)k * nf;
-        for (int f = 0; f < nf; ++f) { sd += srow[f] * F1[f]; sv += srow[f] * dF[f]; }
+        if (!fz)
+            for (int f = 0; f < nf; ++f) { sd += srow[f] * F1[f]; sv += srow[f] * dF[f]; }
         z1[k] = y1[k] + sd;
         z1[r + k] = y1[r + k] + sv;
     }
