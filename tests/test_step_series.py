@@ -10,31 +10,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
-
-from rotorfe import RotorSystem, load_model
-from rotorfe.export import export_model
-from step import build_library
 
 import reference_integrator as ri
-from test_step_core import EXC, N_PROBE_CH, make_step, run
+from test_step_core import (EXC, N_PROBE_CH, library, make_step, model_file,  # noqa: F401
+                            run, system)
 
 TWO_PI = 2 * math.pi
-
-
-@pytest.fixture(scope="module")
-def system():
-    return RotorSystem(load_model("deepthikumar2013"))
-
-
-@pytest.fixture(scope="module")
-def library(tmp_path_factory):
-    return build_library(tmp_path_factory.mktemp("lib"))
-
-
-@pytest.fixture(scope="module")
-def model_file(system, tmp_path_factory):
-    return export_model(system, tmp_path_factory.mktemp("model") / "rotor.rsm")
 
 
 def on_and_off(model_file, library, t, speed, accel):

@@ -852,6 +852,28 @@ static void sweep_entry(rs_instance *in, double W, const cplx *R, const cplx *RW
     out[5 * (size_t)r] = b3;
 }
 
+/* The n-th speed derivative of the sweep load (build_X), n = 0, 1, 2:
+ * Q1^(n) = Phi^T ((2 n + 1) i M X^(n) + n G X^(n) + (2 i W M + C + W G) X^(n+1) + Ka X^(n))
+ * (+ Phi^T i Fu for n = 0), X^(n) the n-th derivative of X0 (xn, xn1 = X^(n), X^(n+1)).
+ * g: nd work, holds the full-model vector afterwards (hi_rows takes it); q: r. */
+static void sweep_load(rs_instance *in, double W, int n, const cplx *xn, const cplx *xn1,
+                       cplx *g, cplx *q) {
+    const rs_model *m = in->m;
+    int nd = m->nd, kl = m->kl, r = m->r;
+    for (int i = 0; i < nd; ++i) g[i] = n == 0 ? I * in->Fu[i] : 0.0;
+    bmv(m->M, nd, kl, (2.0 * n + 1.0) * I, xn, g);
+    if (n) bmv(m->G, nd, kl, (double)n, xn, g);
+    bmv(m->M, nd, kl, 2 * I * W, xn1, g);
+    bmv(in->Ct, nd, kl, 1.0, xn1, g);
+    bmv(m->G, nd, kl, W, xn1, g);
+    bmv(m->Ka, nd, kl, 1.0, xn, g);
+    for (int k = 0; k < r; ++k) {
+        cplx s = 0;
+        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
+        q[k] = s;
+    }
+}
+
 static int build_X(rs_instance *in, double W, cplx *rows) {
     const rs_model *m = in->m;
     int nd = m->nd, kl = m->kl, r = m->r, nrow = in->nrow;
@@ -915,34 +937,13 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     /* Q1: with a = W', the moving steady state Re(X0 e^{i th}) leaves the load
      * Re(e^{i th} (-a Q1 - a^2 Phi^T M X0WW)) on the modes (tangential unbalance force and
      * the kinematic terms a (i M X0 + (2 i W M + C + W G) X0_W + Ka X0) + a^2 M X0_WW). */
-    for (int i = 0; i < nd; ++i) g[i] = I * in->Fu[i];
-    bmv(m->M, nd, kl, I, x0, g);
-    bmv(m->M, nd, kl, 2 * I * W, x0w, g);
-    bmv(in->Ct, nd, kl, 1.0, x0w, g);
-    bmv(m->G, nd, kl, W, x0w, g);
-    bmv(m->Ka, nd, kl, 1.0, x0, g);
     cplx *q1 = rows + 4 * (size_t)nrow, *q1w = q1 + r;
-    for (int k = 0; k < r; ++k) {
-        cplx s = 0;
-        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
-        q1[k] = s;
-    }
+    sweep_load(in, W, 0, x0, x0w, g, q1);
     /* the static high-mode response to the sweep load at the output dofs:
      * Rf (i Fu + ...) and Rf M X0_WW (the modes above the cutoff follow it quasi-statically) */
     hi_rows(in, g, x0ww, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r);
     /* Q1_W = Phi^T (3 i M X0W + G X0W + (2 i W M + C + W G) X0WW + Ka X0W) */
-    for (int i = 0; i < nd; ++i) g[i] = 0;
-    bmv(m->M, nd, kl, 3 * I, x0w, g);
-    bmv(m->G, nd, kl, 1.0, x0w, g);
-    bmv(m->M, nd, kl, 2 * I * W, x0ww, g);
-    bmv(in->Ct, nd, kl, 1.0, x0ww, g);
-    bmv(m->G, nd, kl, W, x0ww, g);
-    bmv(m->Ka, nd, kl, 1.0, x0w, g);
-    for (int k = 0; k < r; ++k) {
-        cplx s = 0;
-        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
-        q1w[k] = s;
-    }
+    sweep_load(in, W, 1, x0w, x0ww, g, q1w);
     /* their speed derivatives, Rf g_W (g_W the Q1_W vector above) and Rf M X0_WWW, for
      * their Hermite interpolation */
     hi_rows(in, g, x0www, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r +
@@ -950,18 +951,7 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     /* Q1_WW = Phi^T (5 i M X0WW + 2 G X0WW + (2 i W M + C + W G) X0WWW + Ka X0WW), for the
      * sweep series' tau1_WW */
     cplx *q1ww = in->wRc + 4 * (size_t)r * r + 12 * (size_t)r;
-    for (int i = 0; i < nd; ++i) g[i] = 0;
-    bmv(m->M, nd, kl, 5 * I, x0ww, g);
-    bmv(m->G, nd, kl, 2.0, x0ww, g);
-    bmv(m->M, nd, kl, 2 * I * W, x0www, g);
-    bmv(in->Ct, nd, kl, 1.0, x0www, g);
-    bmv(m->G, nd, kl, W, x0www, g);
-    bmv(m->Ka, nd, kl, 1.0, x0ww, g);
-    for (int k = 0; k < r; ++k) {
-        cplx s = 0;
-        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
-        q1ww[k] = s;
-    }
+    sweep_load(in, W, 2, x0ww, x0www, g, q1ww);
     /* reduced resolvent and its derivative R_W = -R Dr_W R, Dr_W = -2 W I + i (Cr + 2 W Gr) */
     cplx *R = in->wRc + 2 * (size_t)r * r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
     if (reduced_resolvent(in, W, W, R) != RS_OK) return RS_ERROR;
