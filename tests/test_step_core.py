@@ -547,11 +547,13 @@ def test_sampled_base_motion_follows_the_hermite_of_the_samples(freq_hz, bound, 
 
 
 def test_sources_are_strict_c99(tmp_path):
-    """The library compiles as strict C99 without warnings (no POSIX or compiler extensions:
-    the same sources build for win64 with mingw)."""
+    """The library compiles as strict C99 without warnings (no POSIX extensions; gcc's
+    builtins and pragmas only where the AVX2 copy is built: the same sources build for win64
+    with mingw)."""
     import subprocess
-    from step.rotorstep import HERE
-    res = subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2",
-                          "-c", str(HERE / "rotorstep.c"), "-o", str(tmp_path / "rs.o")],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    from step.rotorstep import HERE, SOURCES
+    for src in SOURCES:
+        res = subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror",
+                              "-O2", "-c", str(HERE / src), "-o", str(tmp_path / "rs.o")],
+                             capture_output=True, text=True)
+        assert res.returncode == 0, (src, res.stderr)

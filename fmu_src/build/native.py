@@ -26,6 +26,7 @@ from pathlib import Path
 
 from rotorfe import interface as rif
 from step import OPT_FLAGS
+from step import SOURCES as STEP_SOURCES
 
 from . import model_description as md
 from .record import MODEL_FILE, FMUBuildError, prepare, record_json
@@ -109,9 +110,10 @@ class _Plan:
             self.iface = prep.interface
             self.units = dict(rif.UNIT_DEFINITIONS)
             self.identifier = "RotorBearing"
-            step_c = sorted(STEP_DIR.glob("*.c"))
-            if not step_c:
-                raise NativeBuildError(f"the C time step: no *.c in {STEP_DIR} (branch i8-step)")
+            step_c = [STEP_DIR / name for name in STEP_SOURCES]
+            missing = [str(p) for p in step_c if not p.exists()]
+            if missing:
+                raise NativeBuildError(f"the C time step: missing {missing}")
             self.sources = step_c + [FMI_DIR / "rotor_model.c"]
             self.resources[MODEL_FILE] = prep.model_file
             self.resource_file = MODEL_FILE

@@ -36,6 +36,34 @@
 
 typedef double complex cplx;
 
+/* The AVX2 copy of this file (rotorstep_avx2.c): rs_init and rs_step go there when rs_isa()
+ * says so.  Not in the copy itself, nor where it is not built. */
+#if !defined(RS_ISA_COPY) && defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
+#define RS_AVX2_COPY 1
+int rs_avx2_init(rs_instance *inst, double t0, const double *inputs, const double *dinputs)
+    __attribute__((visibility("hidden")));
+int rs_avx2_step(rs_instance *inst, double t, double h, const double *inputs,
+                 const double *dinputs) __attribute__((visibility("hidden")));
+static int use_avx2(void) {
+    static int isa = -1;   /* decided once per process (a benign race: every thread agrees) */
+    if (isa < 0) {
+        const char *force = getenv("ROTORSTEP_ISA");
+        __builtin_cpu_init();
+        isa = !(force && strcmp(force, "baseline") == 0) && __builtin_cpu_supports("avx2") &&
+              __builtin_cpu_supports("fma");
+    }
+    return isa;
+}
+#endif
+
+const char *rs_isa(void) {
+#ifdef RS_AVX2_COPY
+    return use_avx2() ? "avx2+fma" : "baseline";
+#else
+    return "baseline";
+#endif
+}
+
 #define TWO_PI 6.283185307179586476925286766559
 #define N_FIXED_PAR 27
 #define N_HSLOTS 4
@@ -2091,6 +2119,9 @@ static int check_inputs(rs_instance *in, const double *inputs, const double *din
 }
 
 int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinputs) {
+#ifdef RS_AVX2_COPY
+    if (use_avx2()) return rs_avx2_init(in, t0, inputs, dinputs);
+#endif
     in->initialized = 0;
     if (!isfinite(t0)) return fail(in, "t0: expected a finite time, got %g", t0);
     if (check_inputs(in, inputs, dinputs) != RS_OK) return RS_ERROR;
@@ -2148,6 +2179,9 @@ out:
 }
 
 int rs_step(rs_instance *in, double t, double h, const double *inputs, const double *dinputs) {
+#ifdef RS_AVX2_COPY
+    if (use_avx2()) return rs_avx2_step(in, t, h, inputs, dinputs);
+#endif
     if (!in->initialized) return fail(in, "rs_step: call rs_init first");
     if (!(h > 0 && isfinite(h))) return fail(in, "step: expected a finite step > 0 s, got %g", h);
     if (!isfinite(t)) return fail(in, "t: expected a finite time, got %g", t);

@@ -75,10 +75,12 @@
 extern "C" {
 #endif
 
-#if defined(_WIN32)
-#  define RS_API
-#else
-#  define RS_API __attribute__((visibility("default")))
+#ifndef RS_API   /* rotorstep_avx2.c defines it (its copy's names stay inside the library) */
+#  if defined(_WIN32)
+#    define RS_API
+#  else
+#    define RS_API __attribute__((visibility("default")))
+#  endif
 #endif
 
 #define RS_OK 0
@@ -139,6 +141,12 @@ RS_API int rs_table_entries(const rs_instance *inst);
  * such step solves); rs_sweep_series_steps counts the steps that took it since rs_init. */
 RS_API int rs_set_sweep_series(rs_instance *inst, int on);
 RS_API long rs_sweep_series_steps(const rs_instance *inst);
+
+/* The instruction set the step runs with in this process: "avx2+fma" where the library
+ * holds its AVX2 copy (x86-64 Linux builds, rotorstep_avx2.c) and the CPU and operating
+ * system support AVX2 and FMA, else "baseline" (x86-64 SSE2); ROTORSTEP_ISA=baseline in the
+ * environment forces the baseline.  Decided at the first rs_init/rs_step of the process. */
+RS_API const char *rs_isa(void);
 
 /* Complete state (for FMI get/set/serialize FMU state): a flat byte copy. */
 RS_API size_t rs_state_size(const rs_instance *inst);

@@ -39,7 +39,9 @@ from collections import namedtuple
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SOURCES = ("rotorstep.c",)
+#: The step's sources: rotorstep_avx2.c compiles rotorstep.c once more for AVX2 and FMA,
+#: run in its place where the CPU has both (x86-64 Linux builds; ``isa``).
+SOURCES = ("rotorstep.c", "rotorstep_avx2.c")
 #: Optimisation flags of every build of the C step (the pythonfmu FMU's library, the native
 #: FMUs, the benchmarks): -O3 vectorises its elementwise table interpolation (SSE2, the x86-64
 #: baseline); -fno-math-errno lets sqrt/sincos inline (the step never reads errno);
@@ -144,6 +146,7 @@ def load_library(path=None) -> ctypes.CDLL:
         "rs_table_entries": (i, [vp]),
         "rs_set_sweep_series": (i, [vp, i]),
         "rs_sweep_series_steps": (ctypes.c_long, [vp]),
+        "rs_isa": (cp, []),
         "rs_time": (ctypes.c_double, [vp]),
         "rs_state_size": (sz, [vp]),
         "rs_get_state": (i, [vp, vp, sz]),
@@ -155,6 +158,12 @@ def load_library(path=None) -> ctypes.CDLL:
         f.argtypes = args
     _LIBS[path] = lib
     return lib
+
+
+def isa(library=None) -> str:
+    """The instruction set the library's step runs with in this process (``rs_isa``):
+    ``"avx2+fma"`` or ``"baseline"`` (``ROTORSTEP_ISA=baseline`` forces the baseline)."""
+    return load_library(library).rs_isa().decode()
 
 
 class Step:

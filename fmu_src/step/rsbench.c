@@ -109,7 +109,7 @@ int main(int argc, char **argv) {
     for (int r = 0; r < reps; ++r) v[r] = yardstick_ns(&sink);
     qsort(v, (size_t)reps, sizeof(double), cmp);
     printf("yardstick_matvec28_ns %.6g\n", v[reps / 2]);
-    fprintf(stderr, "checksum %g\n", sink);
+    fprintf(stderr, "checksum %.17g\nisa %s\n", sink, rs_isa());
     free(v);
     rs_free(in);
     rs_model_free(m);

@@ -27,7 +27,7 @@ from pathlib import Path
 from rotorfe import RotorSystem, rotor_from_dict
 from rotorfe.export import export_model
 from rotorfe.loader import resolve_model_path
-from step import OPT_FLAGS
+from step import OPT_FLAGS, SOURCES
 
 FINE = 10
 _STEP_SRC = Path(__file__).resolve().parents[3] / "fmu_src" / "step"
@@ -69,7 +69,7 @@ def _workdir() -> tuple[Path, Path, Path]:
     tmp = Path(tempfile.mkdtemp(prefix="rotorbal-step-bench-"))
     exe = tmp / "rsbench"
     subprocess.run(["gcc", "-std=c99", *OPT_FLAGS, "-o", str(exe), str(_STEP_SRC / "rsbench.c"),
-                    str(_STEP_SRC / "rotorstep.c"), "-lm"], check=True)
+                    *(str(_STEP_SRC / s) for s in SOURCES), "-lm"], check=True)
     base = export_model("deepthikumar2013", tmp / "base.rsm")
     fine = export_model(_fine_system(), tmp / "fine.rsm")
     return exe, base, fine
