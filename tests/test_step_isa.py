@@ -67,3 +67,46 @@ def test_the_cpu_picks_the_code_and_both_give_the_same_trajectory(library, model
     assert err < 1e-9
     if by_cpu["isa"] != base["isa"]:
         assert err > 0          # two machine codes really ran
+
+
+def _rsbench(cmd, model, **env) -> tuple[str, float]:
+    """(isa, checksum) of rsbench on the model: 200 steps per figure, one repeat."""
+    full = {k: v for k, v in env.pop("base_env", os.environ).items() if k != "ROTORSTEP_ISA"}
+    full.update(env)
+    res = subprocess.run([*cmd, str(model), "200", "1"], env=full, capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    info = dict(line.split(" ", 1) for line in res.stderr.replace("\r", "").splitlines()
+                if line.startswith(("isa ", "checksum ")))
+    return info["isa"], float(info["checksum"])
+
+
+def test_win64_under_wine_runs_the_same_two_codes(model_file, tmp_path):
+    """The win64 build (mingw-w64, step.WIN64_FLAGS) under Wine picks the AVX2 copy where the
+    CPU has AVX2 and FMA, and each of its two codes gives what the same code gives on Linux
+    (another libm: equal to rounding)."""
+    import shutil
+
+    import native_support as ns
+    from step import OPT_FLAGS, SOURCES, WIN64_FLAGS
+    from step.rotorstep import HERE
+    srcs = [str(HERE / "rsbench.c"), *(str(HERE / s) for s in SOURCES)]
+    lin, win = tmp_path / "rsbench", tmp_path / "rsbench.exe"
+    subprocess.run(["gcc", "-std=c99", *OPT_FLAGS, "-o", str(lin), *srcs, "-lm"], check=True)
+    subprocess.run([ns.native().compiler("win64"), "-std=c99", *OPT_FLAGS, "-static-libgcc",
+                    *WIN64_FLAGS, "-o", str(win), *srcs, "-lm"], check=True)
+    wine = shutil.which("wine") or shutil.which("wine64")
+    assert wine, "wine is needed for the win64 tests (./build.sh setup installs it)"
+    expect = "avx2+fma" if cpu_has_avx2_and_fma() else "baseline"
+    results = {}
+    for tag, cmd, base_env in (("linux", [str(lin)], os.environ),
+                               ("win64", [wine, str(win)], ns.wine_env())):
+        results[tag] = (_rsbench(cmd, model_file, base_env=base_env),
+                        _rsbench(cmd, model_file, base_env=base_env, ROTORSTEP_ISA="baseline"))
+    for tag, ((isa_cpu, _), (isa_base, _)) in results.items():
+        assert (isa_cpu, isa_base) == (expect, "baseline"), tag
+    for k in (0, 1):
+        a, b = results["linux"][k][1], results["win64"][k][1]
+        assert abs(a - b) <= 1e-12 * abs(a), (k, a, b)
+    if expect != "baseline":
+        assert results["linux"][0][1] != results["linux"][1][1]

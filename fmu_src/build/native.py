@@ -27,6 +27,7 @@ from pathlib import Path
 from rotorfe import interface as rif
 from step import OPT_FLAGS
 from step import SOURCES as STEP_SOURCES
+from step import WIN64_FLAGS as STEP_WIN64_FLAGS
 
 from . import model_description as md
 from .record import MODEL_FILE, FMUBuildError, prepare, record_json
@@ -39,7 +40,8 @@ FMI_VERSIONS = (2, 3)
 #: platform -> (compiler, library suffix, extra flags)
 PLATFORMS = {
     "linux64": ("gcc", ".so", ["-fPIC", "-fvisibility=hidden", "-D_POSIX_C_SOURCE=200809L"]),
-    "win64": ("x86_64-w64-mingw32-gcc", ".dll", ["-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1"]),
+    "win64": ("x86_64-w64-mingw32-gcc", ".dll", ["-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1",
+                                                 *STEP_WIN64_FLAGS]),
 }
 #: binaries/ folder of a platform: FMI 2 names, FMI 3 platform tuples
 BINARY_DIRS = {2: {"linux64": "linux64", "win64": "win64"},

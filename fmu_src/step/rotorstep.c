@@ -38,12 +38,17 @@ typedef double complex cplx;
 
 /* The AVX2 copy of this file (rotorstep_avx2.c): rs_init and rs_step go there when rs_isa()
  * says so.  Not in the copy itself, nor where it is not built. */
-#if !defined(RS_ISA_COPY) && defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
+#if !defined(RS_ISA_COPY) && defined(__GNUC__) && defined(__x86_64__)
 #define RS_AVX2_COPY 1
+#if defined(_WIN32)
+#define RS_HIDDEN
+#else
+#define RS_HIDDEN __attribute__((visibility("hidden")))
+#endif
 int rs_avx2_init(rs_instance *inst, double t0, const double *inputs, const double *dinputs)
-    __attribute__((visibility("hidden")));
+    RS_HIDDEN;
 int rs_avx2_step(rs_instance *inst, double t, double h, const double *inputs,
-                 const double *dinputs) __attribute__((visibility("hidden")));
+                 const double *dinputs) RS_HIDDEN;
 static int use_avx2(void) {
     static int isa = -1;   /* decided once per process (a benign race: every thread agrees) */
     if (isa < 0) {

@@ -143,7 +143,7 @@ RS_API int rs_set_sweep_series(rs_instance *inst, int on);
 RS_API long rs_sweep_series_steps(const rs_instance *inst);
 
 /* The instruction set the step runs with in this process: "avx2+fma" where the library
- * holds its AVX2 copy (x86-64 Linux builds, rotorstep_avx2.c) and the CPU and operating
+ * holds its AVX2 copy (x86-64 builds by gcc and mingw-w64, rotorstep_avx2.c) and the CPU and operating
  * system support AVX2 and FMA, else "baseline" (x86-64 SSE2); ROTORSTEP_ISA=baseline in the
  * environment forces the baseline.  Decided at the first rs_init/rs_step of the process. */
 RS_API const char *rs_isa(void);

@@ -40,7 +40,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 #: The step's sources: rotorstep_avx2.c compiles rotorstep.c once more for AVX2 and FMA,
-#: run in its place where the CPU has both (x86-64 Linux builds; ``isa``).
+#: run in its place where the CPU has both (x86-64 builds; ``isa``).
 SOURCES = ("rotorstep.c", "rotorstep_avx2.c")
 #: Optimisation flags of every build of the C step (the pythonfmu FMU's library, the native
 #: FMUs, the benchmarks): -O3 vectorises its elementwise table interpolation (SSE2, the x86-64
@@ -52,6 +52,10 @@ SOURCES = ("rotorstep.c", "rotorstep_avx2.c")
 #: instructions per run-up step and 14 % per constant-speed step; the accuracy tests pass
 #: unchanged.
 OPT_FLAGS = ("-O3", "-fno-math-errno", "-fcx-limited-range")
+#: Extra flags of every win64 build of the step: mingw-w64's gcc does not keep the stack
+#: 32-byte aligned for AVX spills (gcc bug 54412), so the AVX2 copy (rotorstep_avx2.c) is
+#: assembled with every vector move unaligned (GNU as >= 2.38; Debian bookworm's 2.40).
+WIN64_FLAGS = ("-Wa,-muse-unaligned-vector-move",)
 HEADER = "rotorstep.h"
 _TARGETS = {"linux64": "librotorstep.so", "win64": "rotorstep.dll"}
 
@@ -93,7 +97,7 @@ def build_library(out_dir, *, cc: str = "gcc", target: str = "linux64") -> Path:
     if target == "linux64":
         cmd += ["-fPIC", "-fvisibility=hidden"]
     else:
-        cmd += ["-static-libgcc"]
+        cmd += ["-static-libgcc", *WIN64_FLAGS]
     cmd += [str(HERE / s) for s in SOURCES] + ["-lm"]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True)

@@ -5,13 +5,19 @@
  * system support both (rs_isa); elsewhere its baseline code (SSE2) runs.  Its public names
  * are renamed below and hidden in the library; a public function added to rotorstep.c
  * needs a line here (the link fails on the duplicate otherwise).
- * Built for x86-64 Linux only: mingw-w64's gcc does not keep the stack 32-byte aligned for
- * AVX spills on Windows (gcc bug 54412), so win64 binaries run the baseline.
+ * Built by gcc-compatible compilers for x86-64.  On Windows, mingw-w64's gcc does not keep
+ * the stack 32-byte aligned for AVX spills (gcc bug 54412): win64 builds assemble with
+ * -muse-unaligned-vector-move (step.WIN64_FLAGS), which makes every vector move an
+ * unaligned one.
  */
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(_WIN32)
+#if defined(__GNUC__) && defined(__x86_64__)
 #pragma GCC target("avx2,fma")
 #define RS_ISA_COPY 1
+#if defined(_WIN32)
+#define RS_API
+#else
 #define RS_API __attribute__((visibility("hidden")))
+#endif
 #define rs_error rs_avx2_error
 #define rs_free rs_avx2_free
 #define rs_get_param rs_avx2_get_param
