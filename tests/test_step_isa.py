@@ -69,9 +69,10 @@ def test_the_cpu_picks_the_code_and_both_give_the_same_trajectory(library, model
         assert err > 0          # two machine codes really ran
 
 
-def _rsbench(cmd, model, **env) -> tuple[str, float]:
-    """(isa, checksum) of rsbench on the model: 200 steps per figure, one repeat."""
-    full = {k: v for k, v in env.pop("base_env", os.environ).items() if k != "ROTORSTEP_ISA"}
+def _rsbench(cmd, model, base_env, **env) -> tuple[str, float]:
+    """(isa, checksum) of rsbench on the model: 200 steps per figure, one repeat; base_env
+    without ROTORSTEP_ISA, plus env."""
+    full = {k: v for k, v in base_env.items() if k != "ROTORSTEP_ISA"}
     full.update(env)
     res = subprocess.run([*cmd, str(model), "200", "1"], env=full, capture_output=True,
                          text=True, timeout=600)
@@ -101,8 +102,8 @@ def test_win64_under_wine_runs_the_same_two_codes(model_file, tmp_path):
     results = {}
     for tag, cmd, base_env in (("linux", [str(lin)], os.environ),
                                ("win64", [wine, str(win)], ns.wine_env())):
-        results[tag] = (_rsbench(cmd, model_file, base_env=base_env),
-                        _rsbench(cmd, model_file, base_env=base_env, ROTORSTEP_ISA="baseline"))
+        results[tag] = (_rsbench(cmd, model_file, base_env),
+                        _rsbench(cmd, model_file, base_env, ROTORSTEP_ISA="baseline"))
     for tag, ((isa_cpu, _), (isa_base, _)) in results.items():
         assert (isa_cpu, isa_base) == (expect, "baseline"), tag
     for k in (0, 1):

@@ -377,10 +377,10 @@ struct rs_instance {
     int J, Je;                    /* grid half sizes */
     cplx **X;                     /* per grid point: see x_entry_size */
     signed char *Xlev;            /* per cell of 2^X_LMAX grid points: spacing level, -1 unknown */
-    cplx *wRc;                    /* 4 r^2 + 27 r complex work (reduced_resolvent, build_X,
-                                     sweep_entry) */
+    cplx *wRc;                    /* 4 r^2 + 22 r complex work: reduced_resolvent and build_X
+                                     (4 r^2 + 12 r), Q1_WW (r), sweep_entry (9 r) */
     cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
-    double sW[2], sA[2], sB[2];   /* their speed, speed derivative, bound |a|^3 b3 */
+    double sW[2], sA[2];          /* their speed and speed derivative */
     int snext, series;            /* slot to fill next; series allowed (rs_set_sweep_series) */
     long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
@@ -766,15 +766,17 @@ static void hi_rows(rs_instance *in, const cplx *g, const cplx *x2, cplx *out) {
     rf_rows(in, x, out + in->nod, gw, yw);
 }
 
-static size_t x_entry_size(const rs_instance *in) {
+/* Offset of the high-mode rows in a table entry (hi_rows: 2 nod, then their derivatives). */
+static size_t hi_off(const rs_instance *in) {
     size_t r = (size_t)in->m->r;
-    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod + SERIES_LEN(r);
+    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r;
 }
 
 /* Offset of the sweep-series block in a table entry (sweep_series). */
-static size_t series_off(const rs_instance *in) {
-    size_t r = (size_t)in->m->r;
-    return 4 * (size_t)in->nrow + 2 * r + 2 * r * r + 4 * (size_t)in->nod;
+static size_t series_off(const rs_instance *in) { return hi_off(in) + 4 * (size_t)in->nod; }
+
+static size_t x_entry_size(const rs_instance *in) {
+    return series_off(in) + SERIES_LEN(in->m->r);
 }
 
 /* x = D(W)^-1 x with D's band LU in wD (build_X), refined once (refine); work: wx, wv + 5 nd.
@@ -832,7 +834,7 @@ static void sweep_entry(rs_instance *in, double W, const cplx *R, const cplx *RW
                         const cplx *q1w, const cplx *q1ww, const cplx *q2, const cplx *q2w,
                         const cplx *x0m, cplx *out) {
     int r = in->m->r;
-    cplx *w = in->wRc + 4 * (size_t)r * r + 13 * (size_t)r;   /* 14 r: after q1ww */
+    cplx *w = in->wRc + 4 * (size_t)r * r + 13 * (size_t)r;   /* 9 r: after q1ww */
     cplx *rq = w, *v1 = w + r, *v2 = w + 2 * r, *a1 = w + 3 * r, *s0 = w + 4 * r,
          *sw = w + 5 * r, *t = w + 6 * r, *u = w + 7 * r, *x3 = w + 8 * r;
     cplx *t1 = out, *t1w = out + r, *t1ww = out + 2 * r, *t2 = out + 3 * r, *t2w = out + 4 * r;
@@ -974,13 +976,12 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     sweep_load(in, W, 0, x0, x0w, g, q1);
     /* the static high-mode response to the sweep load at the output dofs:
      * Rf (i Fu + ...) and Rf M X0_WW (the modes above the cutoff follow it quasi-statically) */
-    hi_rows(in, g, x0ww, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r);
+    hi_rows(in, g, x0ww, rows + hi_off(in));
     /* Q1_W = Phi^T (3 i M X0W + G X0W + (2 i W M + C + W G) X0WW + Ka X0W) */
     sweep_load(in, W, 1, x0w, x0ww, g, q1w);
     /* their speed derivatives, Rf g_W (g_W the Q1_W vector above) and Rf M X0_WWW, for
      * their Hermite interpolation */
-    hi_rows(in, g, x0www, rows + 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r +
-            2 * (size_t)in->nod);
+    hi_rows(in, g, x0www, rows + hi_off(in) + 2 * (size_t)in->nod);
     /* Q1_WW = Phi^T (5 i M X0WW + 2 G X0WW + (2 i W M + C + W G) X0WWW + Ka X0WW), for the
      * sweep series' tau1_WW */
     cplx *q1ww = in->wRc + 4 * (size_t)r * r + 12 * (size_t)r;
@@ -1026,7 +1027,9 @@ static const cplx *X_at(rs_instance *in, int j) {
 /* Tolerances of the midpoint check per block (the error at the spacing kept is about a
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
- * of the quasi-static sweep correction). */
+ * of the quasi-static sweep correction); the sweep series' tau1, tau1_W and tau2 (their
+ * errors enter multiplied by a, a^2, a^2: 1e-4 of tau1 is below 1e-5 of the steady state
+ * wherever the series is taken). */
 static const double X_TOLS[9] = {1e-6, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3, 1e-4, 1e-3, 1e-3};
 
 /* Largest deviation of the interpolant between grid points ja and jb (midpoint jm) from the
@@ -1042,8 +1045,8 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
     size_t nrow = (size_t)in->nrow, r = (size_t)in->m->r, nod = (size_t)in->nod;
     /* Hermite at u = 1/2: (f_A + f_B) / 2 + dw (f'_A - f'_B) / 8 */
     size_t so = series_off(in);
-    size_t off[9] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, 4 * nrow + 2 * r + 2 * r * r,
-                     so, so + r, so + 3 * r};
+    size_t off[9] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, hi_off(in), so, so + r,
+                     so + 3 * r};
     size_t len[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     size_t der[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     double w = 0;
@@ -1131,7 +1134,7 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
                       h11 * B[2 * nrow + k];
         }
         /* the high-mode rows of the sweep load (a and a^2 terms) */
-        size_t o = 4 * (size_t)nrow + 2 * (size_t)r + 2 * (size_t)r * r, ow = o + 2 * (size_t)nod;
+        size_t o = hi_off(in), ow = o + 2 * (size_t)nod;
         for (int k = 0; k < nod; ++k) {
             G1c[k] = h00 * A[o + k] + h10 * A[ow + k] + h01 * B[o + k] + h11 * B[ow + k];
             G2c[k] = h00 * A[o + nod + k] + h10 * A[ow + nod + k] + h01 * B[o + nod + k] +
@@ -1173,13 +1176,13 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
 
 /* The sweep series' particular solution P(W) = -a T1 - a^2 T2 (2r complex, state form;
  * sweep_entry) at speed W for the speed derivative a, cubic Hermite of tau1, tau1_W and tau2
- * with their derivatives, and its bound |a|^3 max(b3 at the interval's ends); cached for two
- * (W, a) (a step's end is the next one's start). */
-static int sweep_series(rs_instance *in, double W, double a, const cplx **P, double *bound) {
+ * with their derivatives, where its bound |a|^3 max(b3 at the interval's ends) is within
+ * SERIES_TOL; else *P = NULL (not interpolated).  Cached for two (W, a) (a step's end is
+ * the next one's start). */
+static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
     for (int s = 0; s < 2; ++s)
         if (in->sW[s] == W && in->sA[s] == a) {
             *P = in->sP + (size_t)s * 2 * in->m->r;
-            *bound = in->sB[s];
             in->snext = 1 - s;   /* keep it while the other speed is filled */
             return RS_OK;
         }
@@ -1189,8 +1192,12 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P, dou
     if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
     size_t o = series_off(in);
     const cplx *sa = A + o, *sb = B + o;
+    double a2 = a * a, ba = creal(sa[5 * r]), bb = creal(sb[5 * r]);
+    if (!(fabs(a) * a2 * (ba > bb ? ba : bb) <= SERIES_TOL)) {
+        *P = NULL;
+        return RS_OK;
+    }
     cplx *p = in->sP + (size_t)sl * 2 * r, iW = I * W;
-    double a2 = a * a;
     for (int k = 0; k < r; ++k) {
         cplx t1 = hw[0] * sa[k] + hw[1] * sa[r + k] + hw[2] * sb[k] + hw[3] * sb[r + k];
         cplx t1w = hw[0] * sa[r + k] + hw[1] * sa[2 * r + k] + hw[2] * sb[r + k] +
@@ -1200,13 +1207,10 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P, dou
         p[k] = -a * t1 - a2 * t2;
         p[r + k] = iW * p[k] - a2 * t1w;
     }
-    double ba = creal(sa[5 * r]), bb = creal(sb[5 * r]);
     in->sW[sl] = W;
     in->sA[sl] = a;
-    in->sB[sl] = fabs(a) * a2 * (ba > bb ? ba : bb);
     in->snext = 1 - sl;
     *P = p;
-    *bound = in->sB[sl];
     return RS_OK;
 }
 
@@ -1472,7 +1476,7 @@ static int setup(rs_instance *in) {
     in->PGS = calloc((size_t)r * (nf ? nf : 1), sizeof(double));
     in->wD = malloc(nn * sizeof(cplx));
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
-    in->wRc = malloc(((size_t)4 * r * r + 27 * (size_t)r) * sizeof(cplx));
+    in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
@@ -1828,11 +1832,11 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     int series = 0;
     if (a != 0.0 && !win && in->series) {
         /* the sweep series where its next term is negligible (sweep_series) */
-        const cplx *Pa, *Pb;
-        double ba, bb;
-        if (sweep_series(in, W0, a, &Pa, &ba) != RS_OK || sweep_series(in, W1, a, &Pb, &bb) != RS_OK)
+        const cplx *Pa, *Pb = NULL;
+        if (sweep_series(in, W0, a, &Pa) != RS_OK ||
+            (Pa && sweep_series(in, W1, a, &Pb) != RS_OK))
             goto done;
-        if (ba <= SERIES_TOL && bb <= SERIES_TOL) {
+        if (Pa && Pb) {
             double th1 = th0 + W0 * h + 0.5 * a * h * h;
             cplx e0 = cos(th0) + I * sin(th0), e1 = cos(th1) + I * sin(th1);
             for (int k = 0; k < n2; ++k) {
