@@ -388,6 +388,7 @@ struct rs_instance {
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
                                      (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
+    double *wstep, *wsub, *wbase; /* rs_step's, advance_sub's and advance_base's scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
     int *Kpiv;
     double *wCt;                  /* (Cr + W Gr)^T at the step's mid speed */
@@ -452,6 +453,7 @@ static void free_derived(rs_instance *in) {
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
     free(in->cX); in->cX = NULL; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
+    free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
     free(in->wq); in->wq = NULL;
     free(in->KLU); in->KLU = NULL; free(in->Kpiv); in->Kpiv = NULL;
     free(in->wCt); in->wCt = NULL; free(in->CrT); free(in->GrT); free(in->wRs);
@@ -673,6 +675,141 @@ static void matmul(const double *a, const double *b, double *c, int n) {
             for (int k = 0; k < n; ++k) t += a[(size_t)i * n + k] * b[(size_t)k * n + j];
             c[(size_t)i * n + j] = t;
         }
+}
+
+/* Products with matrices stored by columns (column k at A + k lda, rows 0 .. n-1), as the
+ * step keeps its propagators, output rows and reduced resolvent.  With GNU C the rows go in
+ * blocks of two vectors (4 rows with SSE2, 8 with AVX; then one vector) whose sums stay in
+ * registers over all the columns (a plain column loop loads and stores the whole result
+ * once per column); the last rows as one vector overlapping the rows before (which get the
+ * same sums again), row by row only when n is below a vector.  Each row's sum runs over the
+ * columns in order. */
+#if defined(__GNUC__)
+#if defined(__AVX__)
+#define VW 4
+#else
+#define VW 2
+#endif
+typedef double vd __attribute__((vector_size(8 * VW)));
+#define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
+#define VST(p, v) memcpy((p), &(v), sizeof(vd))
+#define COL_VEC 1
+#else
+#define COL_VEC 0
+#endif
+
+/* y = A x + B z over m columns (B NULL: y = A x). */
+static void col_mv(const double *restrict A, const double *restrict B, int lda, int n, int m,
+                   const double *restrict x, const double *restrict z, double *restrict y) {
+    int i = 0;
+#if COL_VEC
+    for (; i + 2 * VW <= n; i += 2 * VW) {
+        vd s0 = {0}, s1 = {0}, a0, a1, b0, b1;
+        if (B)
+            for (int k = 0; k < m; ++k) {
+                const double *a = A + (size_t)k * lda + i, *b = B + (size_t)k * lda + i;
+                VLD(a0, a); VLD(a1, a + VW); VLD(b0, b); VLD(b1, b + VW);
+                s0 += a0 * x[k] + b0 * z[k];
+                s1 += a1 * x[k] + b1 * z[k];
+            }
+        else
+            for (int k = 0; k < m; ++k) {
+                const double *a = A + (size_t)k * lda + i;
+                VLD(a0, a); VLD(a1, a + VW);
+                s0 += a0 * x[k];
+                s1 += a1 * x[k];
+            }
+        VST(y + i, s0);
+        VST(y + i + VW, s1);
+    }
+    for (; n >= VW && i < n; i += VW) {
+        if (i + VW > n) i = n - VW;   /* the last rows: overlap (same sums again) */
+        vd s0 = {0}, a0, b0;
+        for (int k = 0; k < m; ++k) {
+            VLD(a0, A + (size_t)k * lda + i);
+            s0 += a0 * x[k];
+            if (B) { VLD(b0, B + (size_t)k * lda + i); s0 += b0 * z[k]; }
+        }
+        VST(y + i, s0);
+    }
+#endif
+    for (; i < n; ++i) {
+        double s = 0.0;
+        for (int k = 0; k < m; ++k) {
+            s += A[(size_t)k * lda + i] * x[k];
+            if (B) s += B[(size_t)k * lda + i] * z[k];
+        }
+        y[i] = s;
+    }
+}
+
+/* y = A x and w = A z over m columns (one matrix, two vectors). */
+static void col_mv_pair(const double *restrict A, int lda, int n, int m, const double *restrict x,
+                        const double *restrict z, double *restrict y, double *restrict w) {
+    int i = 0;
+#if COL_VEC
+    for (; i + 2 * VW <= n; i += 2 * VW) {
+        vd y0 = {0}, y1 = {0}, w0 = {0}, w1 = {0}, a0, a1;
+        for (int k = 0; k < m; ++k) {
+            const double *a = A + (size_t)k * lda + i;
+            VLD(a0, a); VLD(a1, a + VW);
+            y0 += a0 * x[k]; y1 += a1 * x[k];
+            w0 += a0 * z[k]; w1 += a1 * z[k];
+        }
+        VST(y + i, y0); VST(y + i + VW, y1);
+        VST(w + i, w0); VST(w + i + VW, w1);
+    }
+    for (; n >= VW && i < n; i += VW) {
+        if (i + VW > n) i = n - VW;
+        vd y0 = {0}, w0 = {0}, a0;
+        for (int k = 0; k < m; ++k) {
+            VLD(a0, A + (size_t)k * lda + i);
+            y0 += a0 * x[k];
+            w0 += a0 * z[k];
+        }
+        VST(y + i, y0); VST(w + i, w0);
+    }
+#endif
+    for (; i < n; ++i) {
+        double sy = 0.0, sw = 0.0;
+        for (int k = 0; k < m; ++k) {
+            sy += A[(size_t)k * lda + i] * x[k];
+            sw += A[(size_t)k * lda + i] * z[k];
+        }
+        y[i] = sy;
+        w[i] = sw;
+    }
+}
+
+/* (yr + i yi) = (Ar + i Ai)(xr + i xi), Ar and Ai n x n by columns (the split layout). */
+static void col_cmv(const double *restrict Ar, const double *restrict Ai, int n,
+                    const double *restrict xr, const double *restrict xi, double *restrict yr,
+                    double *restrict yi) {
+    int i = 0;
+#if COL_VEC
+    for (; n >= VW && i < n; i += VW) {
+        if (i + VW > n) i = n - VW;
+        vd sr = {0}, si = {0}, ar, ai;
+        for (int k = 0; k < n; ++k) {
+            VLD(ar, Ar + (size_t)k * n + i);
+            VLD(ai, Ai + (size_t)k * n + i);
+            sr += ar * xr[k] - ai * xi[k];
+            si += ar * xi[k] + ai * xr[k];
+        }
+        VST(yr + i, sr);
+        VST(yi + i, si);
+    }
+#endif
+    for (; i < n; ++i) {
+        double sr = 0.0, si = 0.0;
+        for (int k = 0; k < n; ++k) {
+            double ar = Ar[(size_t)k * n + i], ai = Ai[(size_t)k * n + i];
+            sr += ar * xr[k] - ai * xi[k];
+            si += ar * xi[k] + ai * xr[k];
+        }
+        yr[i] = sr;
+        yi[i] = si;
+    }
 }
 
 /* Matrix exponential by Pade(13) scaling and squaring (Higham 2005).  a (n x n) is
@@ -1247,41 +1384,33 @@ static void to_split(const cplx *A, int r, double *out) {
 /* x = (i w - A)^-1 u for A = [[0, I], [-Kr, -Ct]] (Ct = Cr + W Gr), via the reduced dynamic
  * stiffness: x1 = R (u2 + (i w + Ct) u1), x2 = i w x1 - u1.  u, x: 2r complex; R split
  * (to_split), or, when lu is given, R applied by solving with the LU of reduced_lu (lu, piv;
- * R unused); CtT = Ct transposed; tmp: 4 r doubles. */
+ * R unused); CtT = Ct transposed; tmp: 8 r doubles. */
 static void apply_resolvent(const rs_instance *in, const double *R, const cplx *lu,
                             const int *piv, double w, const double *CtT, const cplx *u, cplx *x,
                             double *tmp) {
     int r = in->m->r;
     size_t rr = (size_t)r * r;
     double *restrict tre = tmp, *restrict tim = tmp + r, *restrict xre = tmp + 2 * r,
-           *restrict xim = tmp + 3 * r;
+           *restrict xim = tmp + 3 * r, *restrict ur = tmp + 4 * r, *restrict ui = tmp + 5 * r,
+           *restrict cr = tmp + 6 * r, *restrict ci = tmp + 7 * r;
     int u1zero = 1;
     for (int a = 0; a < r && u1zero; ++a) if (u[a] != 0.0) u1zero = 0;
     for (int a = 0; a < r; ++a) {
         tre[a] = creal(u[r + a]) - w * cimag(u[a]);
         tim[a] = cimag(u[r + a]) + w * creal(u[a]);
     }
-    if (!u1zero)
-        for (int b = 0; b < r; ++b) {
-            double ur = creal(u[b]), ui = cimag(u[b]);
-            const double *restrict c = CtT + (size_t)b * r;
-            for (int a = 0; a < r; ++a) { tre[a] += c[a] * ur; tim[a] += c[a] * ui; }
-        }
+    if (!u1zero) {   /* + Ct u (CtT: Ct by columns) */
+        for (int b = 0; b < r; ++b) { ur[b] = creal(u[b]); ui[b] = cimag(u[b]); }
+        col_mv_pair(CtT, r, r, r, ur, ui, cr, ci);
+        for (int a = 0; a < r; ++a) { tre[a] += cr[a]; tim[a] += ci[a]; }
+    }
     if (lu) {
         for (int a = 0; a < r; ++a) x[a] = tre[a] + I * tim[a];
         band_solve(lu, r, r - 1 > 0 ? r - 1 : 1, piv, x);
         for (int a = 0; a < r; ++a) x[r + a] = I * w * x[a] - u[a];
         return;
     }
-    for (int a = 0; a < r; ++a) xre[a] = xim[a] = 0.0;
-    for (int b = 0; b < r; ++b) {
-        double tr = tre[b], ti = tim[b];
-        const double *restrict pr = R + (size_t)b * r, *restrict pi = R + rr + (size_t)b * r;
-        for (int a = 0; a < r; ++a) {
-            xre[a] += pr[a] * tr - pi[a] * ti;
-            xim[a] += pr[a] * ti + pi[a] * tr;
-        }
-    }
+    col_cmv(R, R + rr, r, tre, tim, xre, xim);   /* split: columns of Re R, Im R */
     for (int a = 0; a < r; ++a) {
         x[a] = xre[a] + I * xim[a];
         x[r + a] = I * w * x[a] - u[a];
@@ -1479,8 +1608,15 @@ static int setup(rs_instance *in) {
     in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
-    in->wsf = malloc((size_t)(3 * nf + 3 * n2 + in->lay.n_in + 1) * sizeof(double));
-    in->wsc = malloc(14 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp */
+    in->wsf = malloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
+    in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (8 r) */
+    {
+        size_t blk = P_HDR + (size_t)n2, nin = (size_t)in->lay.n_in;
+        in->wstep = malloc((2 * blk + 2 * nin + (size_t)in->lay.n_out + 16 * (size_t)nb) *
+                           sizeof(double));   /* c1, c2, slope, scr, out, 2 x base cubics */
+        in->wsub = malloc((2 * blk + nin) * sizeof(double));
+        in->wbase = malloc((2 * blk + 2 * nin) * sizeof(double));
+    }
     in->wq = calloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
     in->KLU = malloc(nn * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
@@ -1515,7 +1651,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -1746,18 +1882,14 @@ static void make_outputs(rs_instance *in, const double *d, const double *v, cons
     int r = m->r, nf = 2 * m->nb, np = m->np;
     double *restrict q = in->wG, *restrict qd = in->wG + in->nod;
     int nod = in->nod, fz = all_zero(F, nf) && all_zero(dF, nf);
+    col_mv_pair(in->PhT, nod, nod, r, y, y + r, q, qd);   /* Phi_od y (PhT: columns) */
     for (int o = 0; o < nod; ++o) {
         double s = d[r + o], sv = v[r + o];
         const double *srow = in->Srow + (size_t)(r + o) * nf;
         if (!fz)
             for (int f = 0; f < nf; ++f) { s += srow[f] * F[f]; sv += srow[f] * dF[f]; }
-        q[o] = s;
-        qd[o] = sv;
-    }
-    for (int k = 0; k < r; ++k) {   /* + Phi_od y, column by column (vectorised) */
-        const double *restrict ph = in->PhT + (size_t)k * nod;
-        double yk = y[k], vk = y[r + k];
-        for (int o = 0; o < nod; ++o) { q[o] += ph[o] * yk; qd[o] += ph[o] * vk; }
+        q[o] += s;
+        qd[o] += sv;
     }
     for (int p = 0; p < 2 * np; ++p) out[p] = q[p];
     for (int k = 0; k < m->nb; ++k) {
@@ -1788,7 +1920,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     double *d = in->wsd, *F0 = in->wsf;
     double *v = d + nrow, *d1 = d + 2 * nrow, *v1 = d + 3 * nrow;
     double *dF = F0 + nf, *F1 = F0 + 2 * nf, *y = F0 + 3 * nf, *y1 = y + n2, *iend = y1 + n2,
-           *ypend = iend + nin;
+           *ypend = iend + nin, *ca = ypend + n2, *cb = ca + n2;
     int rc = RS_ERROR;
     double th0 = src[P_TH];
     int win = in_window(in, W0 < W1 ? W0 : W1, W0 < W1 ? W1 : W0);
@@ -1908,15 +2040,11 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
          * solution stays of the size of the response, so the interpolated E is consistent
          * enough with the exact resolvent (measured against E computed exactly at Wm: the
          * 5e6..5e8 N/m rows agree to 4 digits, at a fifth of the cost with 30 modes) */
-        for (int i = 0; i < n2; ++i) y1[i] = 0.0;
         if (a != 0.0) {   /* the speed moves: (1 - ue) E_j y + ue E_j+1 y, E not formed */
             const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
             if (!Eb) goto done;
-            for (int k = 0; k < n2; ++k) {   /* transposed (E_at): columns */
-                const double *restrict ea = Ea + (size_t)k * n2, *restrict eb = Eb + (size_t)k * n2;
-                double ca = (1.0 - ue) * y[k], cb = ue * y[k];
-                for (int i = 0; i < n2; ++i) y1[i] += ea[i] * ca + eb[i] * cb;
-            }
+            for (int k = 0; k < n2; ++k) { ca[k] = (1.0 - ue) * y[k]; cb[k] = ue * y[k]; }
+            col_mv(Ea, Eb, n2, n2, n2, ca, cb, y1);   /* transposed (E_at): columns */
         } else {
             if (Wm != in->eW || h != in->eh) {   /* E(Wm) = (1 - ue) E_j + ue E_j+1, kept */
                 const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
@@ -1926,11 +2054,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
                 in->eW = Wm;
                 in->eh = h;
             }
-            for (int k = 0; k < n2; ++k) {   /* Ecur transposed (E_at): y1 += E[:, k] y[k] */
-                const double *restrict e = in->Ecur + (size_t)k * n2;
-                double yk = y[k];
-                for (int i = 0; i < n2; ++i) y1[i] += e[i] * yk;
-            }
+            col_mv(in->Ecur, NULL, n2, n2, n2, y, NULL, y1);   /* Ecur transposed (E_at) */
         }
     }
     if (ramp) for (int k = 0; k < r; ++k) y1[k] += p[k];
@@ -1981,14 +2105,13 @@ done:
 }
 
 /* End of a step taken in pieces: the last piece's block (time point + z) becomes dst, at the
- * step's end time src + h; frees the pieces' buffer. */
+ * step's end time src + h. */
 static int pieces_done(int rc, const double *last, const double *src, double h, size_t blk,
-                       double *dst, double *buf) {
+                       double *dst) {
     if (rc == RS_OK) {
         memcpy(dst, last, blk * sizeof(double));
         dst[P_T] = src[P_T] + h;
     }
-    free(buf);
     return rc;
 }
 
@@ -2013,8 +2136,7 @@ static int advance_sub(rs_instance *in, const double *src, double h, const doubl
     int n = (int)nsd, nin = in->lay.n_in;
     size_t blk = P_HDR + 2 * (size_t)in->m->r;
     double hs = h / n;
-    double *buf = malloc((2 * blk + (size_t)nin) * sizeof(double));
-    if (!buf) return fail(in, "out of memory");
+    double *buf = in->wsub;
     double *a = buf, *b = buf + blk, *u = buf + 2 * blk;
     memcpy(a, src, blk * sizeof(double));
     int rc = RS_OK;
@@ -2023,7 +2145,7 @@ static int advance_sub(rs_instance *in, const double *src, double h, const doubl
         rc = advance(in, a, hs, u, din, b, out);
         double *t = a; a = b; b = t;
     }
-    return pieces_done(rc, a, src, h, blk, dst, buf);
+    return pieces_done(rc, a, src, h, blk, dst);
 }
 
 /* ---- base motion without input derivatives: cubic Hermite of the (x, v) samples ----
@@ -2082,8 +2204,7 @@ static int advance_base(rs_instance *in, const double *src, double h, const doub
     int nin = in->lay.n_in, nb = in->m->nb;
     size_t blk = P_HDR + 2 * (size_t)in->m->r;
     double hs = h / BASE_PIECES;
-    double *buf = malloc((2 * blk + 2 * (size_t)nin) * sizeof(double));
-    if (!buf) return fail(in, "out of memory");
+    double *buf = in->wbase;
     double *a = buf, *b = buf + blk, *u = buf + 2 * blk, *du = u + nin;
     memcpy(a, src, blk * sizeof(double));
     int rc = RS_OK;
@@ -2104,7 +2225,7 @@ static int advance_base(rs_instance *in, const double *src, double h, const doub
         rc = advance_sub(in, a, hs, u, du, b, out);
         double *t = a; a = b; b = t;
     }
-    return pieces_done(rc, a, src, h, blk, dst, buf);
+    return pieces_done(rc, a, src, h, blk, dst);
 }
 
 static void add_noise(rs_instance *in, double *out) {
@@ -2204,8 +2325,7 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
         return fail(in, "t: expected the current time %.17g s, got %.17g", tc, t);
     /* scratch copies: the state changes only when everything succeeded */
     size_t ncub = 8 * (size_t)in->m->nb;   /* base cubics: 4 coefficients per axis */
-    double *tmp = malloc((2 * blk + 2 * (size_t)nin + nout + 2 * ncub) * sizeof(double));
-    if (!tmp) return fail(in, "out of memory");
+    double *tmp = in->wstep;
     double *c1 = tmp, *c2 = tmp + blk, *slope = tmp + 2 * blk, *scr = slope + nin,
            *out = scr + nin, *cub = out + nout, *cubp = cub + ncub;
     memcpy(c1, cur, blk * sizeof(double));
@@ -2263,7 +2383,6 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     add_noise(in, in->st + in->o_out);
     rc = RS_OK;
 done:
-    free(tmp);
     return rc;
 }
 

@@ -12,6 +12,7 @@
  */
 #if defined(__GNUC__) && defined(__x86_64__)
 #pragma GCC target("avx2,fma")
+#pragma GCC optimize("fp-contract=fast")
 #define RS_ISA_COPY 1
 #if defined(_WIN32)
 #define RS_API
