@@ -380,6 +380,10 @@ struct rs_instance {
     cplx *wRc;                    /* 4 r^2 + 22 r complex work: reduced_resolvent and build_X
                                      (4 r^2 + 12 r), Q1_WW (r), sweep_entry (9 r) */
     cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
+    cplx *wsq;                    /* 3 r: interpolated blocks (sweep_series, modal_load) */
+    double eth[2];                /* e^{i th} at the last two angles asked (expi) */
+    cplx ethv[2];
+    int ethn;
     double sW[2], sA[2];          /* their speed and speed derivative */
     int snext, series;            /* slot to fill next; series allowed (rs_set_sweep_series) */
     long nseries;                 /* steps taken with the series since rs_init */
@@ -451,7 +455,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
+    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
     free(in->wq); in->wq = NULL;
@@ -1254,6 +1258,30 @@ static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B,
     return RS_OK;
 }
 
+/* e^{i th}, remembered for the last two angles (a step asks for its start and end angle
+ * more than once, and its end angle is the next step's start). */
+static cplx expi(rs_instance *in, double th) {
+    for (int s = 0; s < 2; ++s)
+        if (in->eth[s] == th) return in->ethv[s];
+    int s = in->ethn;
+    in->eth[s] = th;
+    in->ethv[s] = cos(th) + I * sin(th);
+    in->ethn = 1 - s;
+    return in->ethv[s];
+}
+
+/* out[i] = w[0] fa[i] + w[1] dfa[i] + w[2] fb[i] + w[3] dfb[i] over n complex numbers, taken
+ * as 2 n doubles (vectorised): a Hermite interpolant (hermite_at) of table blocks whose
+ * derivative block lies at an offset d from the value block in both entries. */
+static void hermite_rows(const cplx *A, const cplx *B, size_t d, const double *w, int n,
+                         cplx *out) {
+    const double *restrict fa = (const double *)A, *restrict dfa = (const double *)(A + d),
+                 *restrict fb = (const double *)B, *restrict dfb = (const double *)(B + d);
+    double *restrict o = (double *)out;
+    double w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
+    for (int i = 0; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
+}
+
 /* Steady-state rows at (W, a, th): disp d[nrow] = Re(X0 e^{i th}),
  * vel v[nrow] = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives. */
 static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
@@ -1264,22 +1292,14 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
         const cplx *A, *B;
         double hw[4];
         if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
-        double h00 = hw[0], h10 = hw[1], h01 = hw[2], h11 = hw[3];
-        for (int k = 0; k < nrow; ++k) {
-            X0c[k] = h00 * A[k] + h10 * A[nrow + k] + h01 * B[k] + h11 * B[nrow + k];
-            X0Wc[k] = h00 * A[nrow + k] + h10 * A[2 * nrow + k] + h01 * B[nrow + k] +
-                      h11 * B[2 * nrow + k];
-        }
-        /* the high-mode rows of the sweep load (a and a^2 terms) */
-        size_t o = hi_off(in), ow = o + 2 * (size_t)nod;
-        for (int k = 0; k < nod; ++k) {
-            G1c[k] = h00 * A[o + k] + h10 * A[ow + k] + h01 * B[o + k] + h11 * B[ow + k];
-            G2c[k] = h00 * A[o + nod + k] + h10 * A[ow + nod + k] + h01 * B[o + nod + k] +
-                     h11 * B[ow + nod + k];
-        }
+        /* X0 (derivative X0_W) and X0_W (derivative X0_WW): adjacent blocks, one pass */
+        hermite_rows(A, B, (size_t)nrow, hw, 2 * nrow, X0c);
+        /* the high-mode rows of the sweep load (a and a^2 terms), then their derivatives */
+        size_t o = hi_off(in);
+        hermite_rows(A + o, B + o, 2 * (size_t)nod, hw, 2 * nod, G1c);
         in->cW = W;
     }
-    cplx e = cos(th) + I * sin(th), iwe = I * W * e, ae = a * e;
+    cplx e = expi(in, th), iwe = I * W * e, ae = a * e;
     for (int k = 0; k < nrow; ++k) {
         d[k] = creal(X0c[k] * e);
         v[k] = creal(X0c[k] * iwe + X0Wc[k] * ae);
@@ -1300,14 +1320,11 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
     const cplx *A, *B;
     double hw[4];
     if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
-    double h00 = hw[0], h10 = hw[1], h01 = hw[2], h11 = hw[3];
-    size_t oq = 4 * (size_t)nrow;
-    for (int k = 0; k < r; ++k) {
-        cplx q1 = h00 * A[oq + k] + h10 * A[oq + r + k] + h01 * B[oq + k] + h11 * B[oq + r + k];
-        cplx q2 = h00 * A[2 * nrow + k] + h10 * A[3 * nrow + k] + h01 * B[2 * nrow + k] +
-                  h11 * B[3 * nrow + k];
-        c[k] = -a * q1 - a * a * q2;
-    }
+    size_t oq = 4 * (size_t)nrow, o2 = 2 * (size_t)nrow;
+    cplx *q1 = in->wsq, *q2 = q1 + r;
+    hermite_rows(A + oq, B + oq, (size_t)r, hw, r, q1);      /* Q1, derivative Q1_W */
+    hermite_rows(A + o2, B + o2, (size_t)nrow, hw, r, q2);   /* Phi^T M X0_WW, derivative */
+    for (int k = 0; k < r; ++k) c[k] = -a * q1[k] - a * a * q2[k];
     return RS_OK;
 }
 
@@ -1335,14 +1352,12 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
         return RS_OK;
     }
     cplx *p = in->sP + (size_t)sl * 2 * r, iW = I * W;
+    cplx *t1 = in->wsq, *t1w = t1 + r, *t2 = t1 + 2 * r;
+    hermite_rows(sa, sb, (size_t)r, hw, 2 * r, t1);   /* tau1 and tau1_W (derivatives next) */
+    hermite_rows(sa + 3 * r, sb + 3 * r, (size_t)r, hw, r, t2);   /* tau2 (tau2_W) */
     for (int k = 0; k < r; ++k) {
-        cplx t1 = hw[0] * sa[k] + hw[1] * sa[r + k] + hw[2] * sb[k] + hw[3] * sb[r + k];
-        cplx t1w = hw[0] * sa[r + k] + hw[1] * sa[2 * r + k] + hw[2] * sb[r + k] +
-                   hw[3] * sb[2 * r + k];
-        cplx t2 = hw[0] * sa[3 * r + k] + hw[1] * sa[4 * r + k] + hw[2] * sb[3 * r + k] +
-                  hw[3] * sb[4 * r + k];
-        p[k] = -a * t1 - a2 * t2;
-        p[r + k] = iW * p[k] - a2 * t1w;
+        p[k] = -a * t1[k] - a2 * t2[k];
+        p[r + k] = iW * p[k] - a2 * t1w[k];
     }
     in->sW[sl] = W;
     in->sA[sl] = a;
@@ -1432,11 +1447,11 @@ static int in_window(const rs_instance *in, double lo, double hi) {
 
 /* Window split: q_1X = Re(Rf F e^{i th}), F = (W^2 - i a) Fu + K_shaft B (the reduced model's
  * own 1X response is in the transient; Rf: the static high-mode part). */
-static void steady_window(const rs_instance *in, double W, double a, double th, double *d,
+static void steady_window(rs_instance *in, double W, double a, double th, double *d,
                           double *v) {
     int nrow = in->nrow;
     const cplx *pu = in->wq, *pb = in->wq + nrow;
-    cplx e = cos(th) + I * sin(th), f = W * W - I * a;
+    cplx e = expi(in, th), f = W * W - I * a;
     for (int k = 0; k < nrow; ++k) {
         cplx q = f * pu[k] + pb[k];
         d[k] = creal(q * e);
@@ -1629,6 +1644,9 @@ static int setup(rs_instance *in) {
     in->Ecur = malloc(n2n2 * sizeof(double));
     in->cW = in->eW = in->eh = NAN;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
+    in->wsq = malloc((size_t)3 * r * sizeof(cplx));
+    in->eth[0] = in->eth[1] = NAN;
+    in->ethn = 0;
     in->sW[0] = in->sW[1] = NAN;
     in->snext = 0;
     in->wx = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
@@ -1651,7 +1669,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -1970,7 +1988,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             goto done;
         if (Pa && Pb) {
             double th1 = th0 + W0 * h + 0.5 * a * h * h;
-            cplx e0 = cos(th0) + I * sin(th0), e1 = cos(th1) + I * sin(th1);
+            cplx e0 = expi(in, th0), e1 = expi(in, th1);
             for (int k = 0; k < n2; ++k) {
                 y[k] -= creal(Pa[k] * e0);
                 ypend[k] = creal(Pb[k] * e1);
