@@ -34,6 +34,12 @@ Arrays (``nd`` DOFs = 4 per node, ``r`` reduced modes, ``nb`` bearings, ``np`` p
     window_speed (nw)       critical speeds (rad/s) of resonances the speed tables cannot
                             resolve: within 20 table spacings of +-these the C step uses the
                             reduced model's 1X response with a static high-mode correction
+    table_poles  (npole, 2) complex critical speeds p (re, im; rad/s) of the reduced model
+                            (the roots of det(Kr - W^2 + i W (Cr + W Gr)) in W) that are
+                            lightly damped (|Im p| <= 0.05 |Re p|) yet resolved by the
+                            table grid (|Im p| >= 2 speed_step), |Re p| <= 1.1 max_speed:
+                            the C step interpolates the speed tables near them as
+                            (W - p)^k times each block (see complex_critical_speeds)
     ecc_x_f0, ecc_x_f90, ecc_y_f0, ecc_y_f90   (6, nd)  force per unit W^2 of the unit
                  eccentricity coefficient z^i in x (resp. y), f0 and f90 as in rotorfe.forcing
     bow_x_b0, bow_x_b90, bow_y_b0, bow_y_b90   (6, nd)  nodal bow of the unit coefficient z^i
@@ -345,6 +351,39 @@ def resonance_half_width(system: RotorSystem, phi: np.ndarray, max_speed: float,
     return best
 
 
+def complex_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: float,
+                            speed_step: float) -> np.ndarray:
+    """The reduced model's complex critical speeds the C step factors out of its speed tables.
+
+    The synchronous response ``D(W)^-1 f`` of the reduced model, ``D(W) = Kr + W (i Cr) +
+    W^2 (i Gr - I)``, is singular at the roots ``p`` of ``det D(W)``: the eigenvalues of the
+    quadratic pencil in ``W``.  Kept: the lightly damped ones (``|Im p| <= 0.05 |Re p|``), near
+    which a cubic Hermite of the response converges slowly, that the table grid resolves
+    (``|Im p| >= 2 speed_step``; narrower ones are windows, see
+    :func:`unresolved_critical_speeds`), with ``|Re p| <= 1.1 max_speed``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (npole, 2): real and imaginary parts (rad/s), sorted by real part.
+    """
+    r = phi.shape[1]
+    kr = phi.T @ system.K(0.0) @ phi
+    cr = phi.T @ system.C(0.0) @ phi
+    gr = phi.T @ system.G @ phi
+    mr = phi.T @ system.M @ phi
+    z, eye = np.zeros((r, r)), np.eye(r)
+    # linearised pencil: [0 I; -Kr -iCr] v = W [I 0; 0 iGr - Mr] v
+    lam = scipy.linalg.eigvals(np.block([[z, eye], [-kr, -1j * cr]]),
+                               np.block([[eye, z], [z, 1j * gr - mr]]))
+    lam = lam[np.isfinite(lam)]
+    keep = ((np.abs(lam.imag) <= 0.05 * np.abs(lam.real))
+            & (np.abs(lam.imag) >= 2.0 * speed_step)
+            & (np.abs(lam.real) <= 1.1 * max_speed))
+    lam = np.sort_complex(lam[keep])
+    return np.column_stack([lam.real, lam.imag]).reshape(-1, 2)
+
+
 def unresolved_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: float,
                                width: float) -> np.ndarray:
     """Synchronous crossing speeds (rad/s, > 0) of the reduced model's poles narrower than
@@ -401,7 +440,8 @@ def _unit_shapes(system: RotorSystem) -> dict[str, np.ndarray]:
 def model_arrays(system_or_model, *, cutoff_hz: float | str = AUTO,
                  shaft_damping_ratio: float = 0.0, n_unbalance: int = 6,
                  speed_step: float | None = None, propagator_speed_step: float = 5.0,
-                 max_speed: float = TWO_PI * 500.0) -> dict[str, np.ndarray]:
+                 max_speed: float = TWO_PI * 500.0,
+                 table_poles: bool = True) -> dict[str, np.ndarray]:
     """The named arrays :func:`export_model` writes (see the module docstring).
 
     Raises
@@ -424,6 +464,8 @@ def model_arrays(system_or_model, *, cutoff_hz: float | str = AUTO,
     if isinstance(n_unbalance, bool) or not isinstance(n_unbalance, int) or not (
             0 <= n_unbalance <= 64):
         problems.append(f"n_unbalance: expected an integer in 0..64, got {n_unbalance!r}")
+    if not isinstance(table_poles, bool):
+        problems.append(f"table_poles: expected True or False, got {table_poles!r}")
     if problems:
         raise ExportError("; ".join(problems))
     system = _system(system_or_model, float(shaft_damping_ratio))
@@ -463,6 +505,8 @@ def model_arrays(system_or_model, *, cutoff_hz: float | str = AUTO,
         "probe_node": np.array([p.node for p in rotor.probes], dtype=np.int64),
         "phi": phi, "omega": omega,
         "window_speed": np.asarray(windows, dtype=float).reshape(-1),
+        "table_poles": (complex_critical_speeds(system, phi, max_speed, speed_step)
+                        if table_poles else np.zeros((0, 2))),
     }
     arrays.update(_unit_shapes(system))
     return arrays
@@ -510,7 +554,7 @@ def decode(data: bytes) -> dict[str, np.ndarray]:
 def export_model(system_or_model, path, *, cutoff_hz: float | str = AUTO,
                  shaft_damping_ratio: float = 0.0, n_unbalance: int = 6,
                  speed_step: float | None = None, propagator_speed_step: float = 5.0,
-                 max_speed: float = TWO_PI * 500.0) -> Path:
+                 max_speed: float = TWO_PI * 500.0, table_poles: bool = True) -> Path:
     """Write the model data file of the C time step.
 
     Parameters
@@ -539,6 +583,10 @@ def export_model(system_or_model, path, *, cutoff_hz: float | str = AUTO,
         Grid spacing of the transient propagators (rad/s; linear interpolation).
     max_speed : float
         Largest |speed| the step accepts (rad/s).
+    table_poles : bool
+        Write the complex critical speeds (:func:`complex_critical_speeds`) by which the C step
+        factors its speed tables near lightly damped criticals (fewer table entries, the same
+        midpoint checks); False: the plain cubic Hermite everywhere.
 
     Returns
     -------
@@ -548,7 +596,7 @@ def export_model(system_or_model, path, *, cutoff_hz: float | str = AUTO,
                                shaft_damping_ratio=shaft_damping_ratio,
                                n_unbalance=n_unbalance, speed_step=speed_step,
                                propagator_speed_step=propagator_speed_step,
-                               max_speed=max_speed))
+                               max_speed=max_speed, table_poles=table_poles))
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     try:

@@ -100,6 +100,8 @@ struct rs_model {
     int kl;                                 /* half bandwidth of the matrices */
     int nw;                                 /* unresolved critical speeds (rad/s, > 0) */
     double *wins;
+    int npole;                              /* complex critical speeds (table_poles) */
+    double *poles;                          /* npole x (re, im), rad/s */
     char hash[17];
     void *blob;                             /* the arrays live here */
 };
@@ -179,7 +181,7 @@ void rs_model_free(rs_model *m) {
     if (!m) return;
     free(m->M); free(m->Ksh); free(m->Csh); free(m->G); free(m->Ka);
     free(m->bnode); free(m->pnode); free(m->bK); free(m->bC);
-    free(m->phi); free(m->omega); free(m->phitm); free(m->wins);
+    free(m->phi); free(m->omega); free(m->phitm); free(m->wins); free(m->poles);
     for (int i = 0; i < 8; ++i) free(m->shp[i]);
     free(m);
 }
@@ -266,6 +268,20 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
             if (!(m->wins = get_f(arrs, (int)n, "window_speed", 1, dw1, err, errlen))) goto fail;
         }
         if (!(m->pnode = get_i(arrs, (int)n, "probe_node", (uint64_t)m->np, err, errlen))) goto fail;
+        /* optional (files written before it have none: the plain Hermite everywhere) */
+        const arr_t *pa = find_arr(arrs, (int)n, "table_poles");
+        m->npole = pa && pa->kind == 'f' && pa->ndim == 2 && pa->dims[1] == 2 ? (int)pa->dims[0] : 0;
+        if (m->npole) {
+            uint64_t dp[2] = {(uint64_t)m->npole, 2};
+            if (!(m->poles = get_f(arrs, (int)n, "table_poles", 2, dp, err, errlen))) goto fail;
+            for (int k = 0; k < m->npole; ++k)
+                if (!(isfinite(m->poles[2 * k]) && isfinite(m->poles[2 * k + 1]) &&
+                      m->poles[2 * k + 1] != 0.0)) {
+                    put_err(err, errlen, "model file: table_poles[%d] = %g%+gi: expected finite, "
+                            "off the real axis", k, m->poles[2 * k], m->poles[2 * k + 1]);
+                    goto fail;
+                }
+        }
     }
     for (int k = 0; k < m->nb; ++k)
         if (m->bnode[k] < 1 || m->bnode[k] > m->nn) {
@@ -354,6 +370,23 @@ typedef struct {
     double **E;     /* per propagator grid point: (2r)^2, NULL until built */
 } hslot_t;
 
+/* Interpolation weights of one grid interval at a speed (hermite_at, x_check). */
+typedef struct {
+    double w[4];     /* cubic Hermite: f(W) = w0 f_A + w1 f'_A + w2 f_B + w3 f'_B */
+    int np;          /* table poles near the interval (0: the plain Hermite) */
+    cplx ra, rb;     /* pi(W_A) / pi(W), pi(W_B) / pi(W) */
+    cplx sa, sb;     /* pi' / pi at W_A and W_B: sum of 1 / (W_A - p), of 1 / (W_B - p) */
+} hw_t;
+
+/* The poles near one grid interval and their products and sums there (pole_weights). */
+#define MAX_NEAR_POLES 16
+typedef struct {
+    double WA, WB;
+    int np;
+    cplx p[MAX_NEAR_POLES];
+    cplx pa, pb, sa, sb;   /* prod (W_A - p), prod (W_B - p), sum 1 / (W_A - p), sum 1 / (W_B - p) */
+} pole_iv_t;
+
 /* State vector layout (doubles), see st_* offsets in the instance. */
 struct rs_instance {
     const rs_model *m;
@@ -381,6 +414,15 @@ struct rs_instance {
                                      (4 r^2 + 12 r), Q1_WW (r), sweep_entry (9 r) */
     cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
     cplx *wsq;                    /* 3 r: interpolated blocks (sweep_series, modal_load) */
+    double hcW[3];                /* hermite_at's last three speeds (a step's start, middle
+                                     and end), their entries and weights */
+    const cplx *hcA[3], *hcB[3];
+    hw_t hc[3];
+    int hcn;
+    pole_iv_t piv_c;              /* pole_weights' last interval */
+    int npl;                      /* table poles in use (the model's when no bearing is
+                                     detached, else none) */
+    cplx *pl;
     double eth[2];                /* e^{i th} at the last two angles asked (expi) */
     cplx ethv[2];
     int ethn;
@@ -430,6 +472,8 @@ static int fail(rs_instance *in, const char *fmt, ...) {
 }
 
 static void free_tables(rs_instance *in) {
+    in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
+    in->piv_c.WA = in->piv_c.WB = NAN;
     if (in->X) {
         for (int j = 0; j <= 2 * in->J; ++j) free(in->X[j]);
         free(in->X);
@@ -455,7 +499,8 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
+    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->pl); in->pl = NULL;
+    in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
     free(in->wq); in->wq = NULL;
@@ -695,6 +740,7 @@ static void matmul(const double *a, const double *b, double *c, int n) {
 #define VW 2
 #endif
 typedef double vd __attribute__((vector_size(8 * VW)));
+typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks */
 #define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
 #define VST(p, v) memcpy((p), &(v), sizeof(vd))
 #define COL_VEC 1
@@ -1165,6 +1211,73 @@ static const cplx *X_at(rs_instance *in, int j) {
     return in->X[j];
 }
 
+/* Table poles (the complex critical speeds p of table_poles): a block of the speed tables
+ * with a pole of order k at p (X0 1, X0_W 2, ...) is, next to a lightly damped critical,
+ * far from a cubic in W over a grid interval; pi^k f, pi(W) = prod (W - p) over the poles
+ * near the interval, is smooth there.  So near them the tables interpolate pi^k f by its
+ * cubic Hermite (value pi^k f and derivative pi^k (f' + k (pi'/pi) f) at each end, exact
+ * from the entries' exact derivatives) and divide by pi(W)^k: still exact at the grid
+ * points with exact derivatives, and the midpoint checks (x_check) see the same
+ * interpolant, so the orders decide only how many entries a cell needs, never the accuracy.
+ * Orders: X0 1, X0_W 2, X0_WW 3, Q1 2 (it holds X0_W), R 1, the high-mode rows 2 and 3,
+ * tau1 = R Q1 3, tau1_W 4, tau2 4.  tau2's nominal order is 5 (R times tau1_W), but at 5
+ * rad/s next to the default rotor's bending critical it then misses its check by 2.2x and
+ * with 4 passes (0.70; measured, not derived: a factor more than the block's actual order
+ * amplifies the interpolation error where pi is small, as 6 and 7 show).  Near: |W_mid -
+ * Re p| <= POLE_NEAR |Im p| + the interval.  Over rsbench's 35 s run-up from a fresh
+ * instance: 359 entries with 5, 333 with 10, 317 with 20, 535 without poles; complex weights
+ * cost more per step where they apply (callgrind over rsbench's 20 s run-up with tables
+ * warm: +3.8 %, +5.0 %, +7.2 % against the plain tables), so 10. */
+#define POLE_NEAR 10.0
+
+static void pole_weights(rs_instance *in, double WA, double WB, double W, hw_t *h) {
+    pole_iv_t *iv = &in->piv_c;
+    if (WA != iv->WA || WB != iv->WB) {   /* the interval's part, kept */
+        double Wc = 0.5 * (WA + WB), len = WB - WA;
+        iv->WA = WA;
+        iv->WB = WB;
+        iv->np = 0;
+        iv->pa = iv->pb = 1.0;
+        iv->sa = iv->sb = 0.0;
+        for (int k = 0; k < in->npl && iv->np < MAX_NEAR_POLES; ++k) {
+            cplx p = in->pl[k];
+            if (fabs(Wc - creal(p)) > POLE_NEAR * fabs(cimag(p)) + len) continue;
+            iv->p[iv->np++] = p;
+            iv->pa *= WA - p;
+            iv->pb *= WB - p;
+            iv->sa += 1.0 / (WA - p);
+            iv->sb += 1.0 / (WB - p);
+        }
+    }
+    h->np = iv->np;
+    h->sa = iv->sa;
+    h->sb = iv->sb;
+    if (!iv->np) { h->ra = h->rb = 1.0; return; }
+    cplx pd = 1.0;
+    for (int k = 0; k < iv->np; ++k) pd *= W - iv->p[k];
+    cplx inv = 1.0 / pd;
+    h->ra = iv->pa * inv;
+    h->rb = iv->pb * inv;
+}
+
+/* Weights on f_A, f'_A, f_B, f'_B of a block with poles of order k (see POLE_NEAR). */
+static void block_weights(const hw_t *h, int k, cplx *c) {
+    cplx ra = 1.0, rb = 1.0;
+    for (int i = 0; i < k; ++i) { ra *= h->ra; rb *= h->rb; }
+    c[0] = ra * (h->w[0] + k * h->sa * h->w[1]);
+    c[1] = ra * h->w[1];
+    c[2] = rb * (h->w[2] + k * h->sb * h->w[3]);
+    c[3] = rb * h->w[3];
+}
+
+static void cubic_weights(double u, double dw, double *w) {
+    double u2 = u * u, u3 = u2 * u;
+    w[0] = 2 * u3 - 3 * u2 + 1;
+    w[1] = (u3 - 2 * u2 + u) * dw;
+    w[2] = 3 * u2 - 2 * u3;
+    w[3] = (u3 - u2) * dw;
+}
+
 /* Tolerances of the midpoint check per block (the error at the spacing kept is about a
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
@@ -1184,22 +1297,47 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
     const cplx *A = X_at(in, ja), *B = A ? X_at(in, jb) : NULL, *C = B ? X_at(in, jm) : NULL;
     if (!C) return RS_ERROR;
     size_t nrow = (size_t)in->nrow, r = (size_t)in->m->r, nod = (size_t)in->nod;
-    /* Hermite at u = 1/2: (f_A + f_B) / 2 + dw (f'_A - f'_B) / 8 */
+    /* the interpolant at u = 1/2: (f_A + f_B) / 2 + dw (f'_A - f'_B) / 8, near table poles
+     * with each block's pole order (hw_t) */
+    hw_t hw;
+    cubic_weights(0.5, dw, hw.w);
+    double dW = in->m->dW;
+    pole_weights(in, (ja - in->J) * dW, (jb - in->J) * dW, (jm - in->J) * dW, &hw);
     size_t so = series_off(in);
     size_t off[9] = {0, nrow, 2 * nrow, 4 * nrow, 4 * nrow + 2 * r, hi_off(in), so, so + r,
                      so + 3 * r};
     size_t len[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     size_t der[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
+    int order[9] = {1, 2, 3, 2, 1, 2, 3, 4, 4};   /* block 5: 2 for G1, 3 for G2 */
     double w = 0;
     for (int b = 0; b < 9; ++b) {
         double big = 0, dev = 0;   /* squared magnitudes */
         size_t o = off[b];
-        for (size_t k = 0; k < len[b]; ++k) {
-            cplx f = 0.5 * (A[o + k] + B[o + k]) + 0.125 * dw * (A[o + der[b] + k] - B[o + der[b] + k]);
-            double e = norm2(f - C[o + k]), c = norm2(C[o + k]);
-            if (e > dev) dev = e;
-            if (c > big) big = c;
-        }
+        cplx c[4], c3[4];
+        block_weights(&hw, order[b], c);
+        block_weights(&hw, 3, c3);
+        if (b == 4 && hw.np) {   /* R split (to_split): complex weights on the two planes */
+            const double *a0 = (const double *)(A + o), *a1 = a0 + 2 * r * r,
+                         *b0 = (const double *)(B + o), *b1 = b0 + 2 * r * r,
+                         *cm = (const double *)(C + o);
+            size_t rr = r * r;
+            for (size_t k = 0; k < rr; ++k) {
+                cplx f = c[0] * (a0[k] + I * a0[rr + k]) + c[1] * (a1[k] + I * a1[rr + k]) +
+                         c[2] * (b0[k] + I * b0[rr + k]) + c[3] * (b1[k] + I * b1[rr + k]);
+                cplx e0 = cm[k] + I * cm[rr + k];
+                double e = norm2(f - e0), cc = norm2(e0);
+                if (e > dev) dev = e;
+                if (cc > big) big = cc;
+            }
+        } else
+            for (size_t k = 0; k < len[b]; ++k) {
+                const cplx *q = b == 5 && k >= nod ? c3 : c;
+                cplx f = q[0] * A[o + k] + q[1] * A[o + der[b] + k] + q[2] * B[o + k] +
+                         q[3] * B[o + der[b] + k];
+                double e = norm2(f - C[o + k]), cc = norm2(C[o + k]);
+                if (e > dev) dev = e;
+                if (cc > big) big = cc;
+            }
         dev = sqrt(dev);
         big = sqrt(big);
         /* in units of the block's tolerance */
@@ -1226,9 +1364,10 @@ static int x_level(rs_instance *in, int c) {
     return lev;
 }
 
-/* Grid interval of speed W: entries A, B at its ends, the fraction u and the spacing dw. */
+/* Grid interval of speed W: entries A, B at its ends (grid speeds *WA, *WB), the fraction u
+ * and the spacing dw. */
 static int X_interval_dw(rs_instance *in, double W, const cplx **A, const cplx **B, double *u,
-                         double *dw) {
+                         double *dw, double *WA) {
     const rs_model *m = in->m;
     double x = W / m->dW + in->J;
     int jf = (int)floor(x);
@@ -1240,21 +1379,32 @@ static int X_interval_dw(rs_instance *in, double W, const cplx **A, const cplx *
     int s = 1 << L, j = jf / s * s;
     *u = (x - j) / s;
     *dw = s * m->dW;
+    *WA = (j - in->J) * m->dW;
     *A = X_at(in, j);
     *B = *A ? X_at(in, j + s) : NULL;
     return *B ? RS_OK : RS_ERROR;
 }
 
-/* Grid interval of W and the cubic Hermite weights (value, derivative x spacing at each end):
- * f(W) = w[0] f_A + w[1] f'_A + w[2] f_B + w[3] f'_B. */
-static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B, double *w) {
-    double u = 0.0, dw = 0.0;
-    if (X_interval_dw(in, W, A, B, &u, &dw) != RS_OK) return RS_ERROR;
-    double u2 = u * u, u3 = u2 * u;
-    w[0] = 2 * u3 - 3 * u2 + 1;
-    w[1] = (u3 - 2 * u2 + u) * dw;
-    w[2] = 3 * u2 - 2 * u3;
-    w[3] = (u3 - u2) * dw;
+/* Grid interval of W, its entries A, B and the interpolation weights (hw_t); the last three
+ * speeds' are kept (a step asks for its start, middle and end speed more than once). */
+static int hermite_at(rs_instance *in, double W, const cplx **A, const cplx **B, hw_t *h) {
+    for (int c = 0; c < 3; ++c)
+        if (W == in->hcW[c]) {
+            *A = in->hcA[c];
+            *B = in->hcB[c];
+            *h = in->hc[c];
+            return RS_OK;
+        }
+    double u = 0.0, dw = 0.0, WA = 0.0;
+    if (X_interval_dw(in, W, A, B, &u, &dw, &WA) != RS_OK) return RS_ERROR;
+    cubic_weights(u, dw, h->w);
+    pole_weights(in, WA, WA + dw, W, h);
+    int c = in->hcn;
+    in->hcn = (c + 1) % 3;
+    in->hcW[c] = W;
+    in->hcA[c] = *A;
+    in->hcB[c] = *B;
+    in->hc[c] = *h;
     return RS_OK;
 }
 
@@ -1282,6 +1432,41 @@ static void hermite_rows(const cplx *A, const cplx *B, size_t d, const double *w
     for (int i = 0; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
 }
 
+/* hermite_rows for a block with poles of order k at the table poles (block_weights). */
+static void interp_rows(const cplx *A, const cplx *B, size_t d, const hw_t *h, int k, int n,
+                        cplx *out) {
+    if (!h->np) { hermite_rows(A, B, d, h->w, n, out); return; }
+    cplx c[4];
+    block_weights(h, k, c);
+    const double *src[4] = {(const double *)A, (const double *)(A + d), (const double *)B,
+                            (const double *)(B + d)};
+    double *o = (double *)out;
+    int i = 0;
+#if COL_VEC
+    /* VW / 2 complex numbers per vector: x c = x Re c + swap(x) (-Im c, Im c) */
+    vd cre[4], cim[4];
+    for (int q = 0; q < 4; ++q)
+        for (int l = 0; l < VW; ++l) {
+            cre[q][l] = creal(c[q]);
+            cim[q][l] = l % 2 ? cimag(c[q]) : -cimag(c[q]);
+        }
+#if VW == 4
+    const vlong swap = {1, 0, 3, 2};
+#else
+    const vlong swap = {1, 0};
+#endif
+    for (; 2 * i + VW <= 2 * n; i += VW / 2) {
+        vd acc = {0}, x;
+        for (int q = 0; q < 4; ++q) {
+            VLD(x, src[q] + 2 * i);
+            acc += x * cre[q] + __builtin_shuffle(x, swap) * cim[q];
+        }
+        VST(o + 2 * i, acc);
+    }
+#endif
+    for (; i < n; ++i) out[i] = c[0] * A[i] + c[1] * A[d + i] + c[2] * B[i] + c[3] * B[d + i];
+}
+
 /* Steady-state rows at (W, a, th): disp d[nrow] = Re(X0 e^{i th}),
  * vel v[nrow] = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives. */
 static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
@@ -1290,13 +1475,16 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
     cplx *X0c = in->cX, *X0Wc = in->cX + nrow, *G1c = X0Wc + nrow, *G2c = G1c + nod;
     if (W != in->cW) {   /* interpolate once per speed (the next step starts at this speed) */
         const cplx *A, *B;
-        double hw[4];
-        if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
-        /* X0 (derivative X0_W) and X0_W (derivative X0_WW): adjacent blocks, one pass */
-        hermite_rows(A, B, (size_t)nrow, hw, 2 * nrow, X0c);
-        /* the high-mode rows of the sweep load (a and a^2 terms), then their derivatives */
+        hw_t hw;
+        if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
+        /* X0 (derivative X0_W; pole order 1) and X0_W (derivative X0_WW; order 2) */
+        interp_rows(A, B, (size_t)nrow, &hw, 1, nrow, X0c);
+        interp_rows(A + nrow, B + nrow, (size_t)nrow, &hw, 2, nrow, X0Wc);
+        /* the high-mode rows of the sweep load (a and a^2 terms, orders 2 and 3), their
+         * derivatives 2 nod further */
         size_t o = hi_off(in);
-        hermite_rows(A + o, B + o, 2 * (size_t)nod, hw, 2 * nod, G1c);
+        interp_rows(A + o, B + o, 2 * (size_t)nod, &hw, 2, nod, G1c);
+        interp_rows(A + o + nod, B + o + nod, 2 * (size_t)nod, &hw, 3, nod, G2c);
         in->cW = W;
     }
     cplx e = expi(in, th), iwe = I * W * e, ae = a * e;
@@ -1318,12 +1506,12 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
 static int modal_load(rs_instance *in, double W, double a, cplx *c) {
     int r = in->m->r, nrow = in->nrow;
     const cplx *A, *B;
-    double hw[4];
-    if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
+    hw_t hw;
+    if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
     size_t oq = 4 * (size_t)nrow, o2 = 2 * (size_t)nrow;
     cplx *q1 = in->wsq, *q2 = q1 + r;
-    hermite_rows(A + oq, B + oq, (size_t)r, hw, r, q1);      /* Q1, derivative Q1_W */
-    hermite_rows(A + o2, B + o2, (size_t)nrow, hw, r, q2);   /* Phi^T M X0_WW, derivative */
+    interp_rows(A + oq, B + oq, (size_t)r, &hw, 2, r, q1);      /* Q1 (Q1_W), order 2 */
+    interp_rows(A + o2, B + o2, (size_t)nrow, &hw, 3, r, q2);   /* Phi^T M X0_WW, order 3 */
     for (int k = 0; k < r; ++k) c[k] = -a * q1[k] - a * a * q2[k];
     return RS_OK;
 }
@@ -1342,8 +1530,8 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
         }
     int r = in->m->r, sl = in->snext;
     const cplx *A, *B;
-    double hw[4];
-    if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
+    hw_t hw;
+    if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
     size_t o = series_off(in);
     const cplx *sa = A + o, *sb = B + o;
     double a2 = a * a, ba = creal(sa[5 * r]), bb = creal(sb[5 * r]);
@@ -1353,8 +1541,11 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
     }
     cplx *p = in->sP + (size_t)sl * 2 * r, iW = I * W;
     cplx *t1 = in->wsq, *t1w = t1 + r, *t2 = t1 + 2 * r;
-    hermite_rows(sa, sb, (size_t)r, hw, 2 * r, t1);   /* tau1 and tau1_W (derivatives next) */
-    hermite_rows(sa + 3 * r, sb + 3 * r, (size_t)r, hw, r, t2);   /* tau2 (tau2_W) */
+    /* tau1 = R Q1 (pole order 3), tau1_W (4), tau2 (4, see POLE_NEAR); each derivative r
+     * further */
+    interp_rows(sa, sb, (size_t)r, &hw, 3, r, t1);
+    interp_rows(sa + r, sb + r, (size_t)r, &hw, 4, r, t1w);
+    interp_rows(sa + 3 * r, sb + 3 * r, (size_t)r, &hw, 4, r, t2);
     for (int k = 0; k < r; ++k) {
         p[k] = -a * t1[k] - a2 * t2[k];
         p[r + k] = iW * p[k] - a2 * t1w[k];
@@ -1371,16 +1562,47 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
 static int resolvent(rs_instance *in, double W, double *Rout) {
     int r = in->m->r, nrow = in->nrow;
     const cplx *A, *B;
-    double hw[4];
-    if (hermite_at(in, W, &A, &B, hw) != RS_OK) return RS_ERROR;
-    double h00 = hw[0], h10 = hw[1], h01 = hw[2], h11 = hw[3];
-    size_t o = 4 * (size_t)nrow + 2 * (size_t)r, rr2 = 2 * (size_t)r * r;
+    hw_t hw;
+    if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
+    size_t o = 4 * (size_t)nrow + 2 * (size_t)r, rr = (size_t)r * r, rr2 = 2 * rr;
     /* elementwise over the split real and imaginary planes (vectorised) */
     const double *a0 = (const double *)(A + o), *a1 = a0 + rr2, *b0 = (const double *)(B + o),
                  *b1 = b0 + rr2;
     double *out = Rout;
-    for (size_t k = 0; k < rr2; ++k)
-        out[k] = h00 * a0[k] + h10 * a1[k] + h01 * b0[k] + h11 * b1[k];
+    if (!hw.np) {
+        double h00 = hw.w[0], h10 = hw.w[1], h01 = hw.w[2], h11 = hw.w[3];
+        for (size_t k = 0; k < rr2; ++k)
+            out[k] = h00 * a0[k] + h10 * a1[k] + h01 * b0[k] + h11 * b1[k];
+        return RS_OK;
+    }
+    cplx c[4];   /* R: pole order 1 */
+    block_weights(&hw, 1, c);
+    double c0r = creal(c[0]), c0i = cimag(c[0]), c1r = creal(c[1]), c1i = cimag(c[1]),
+           c2r = creal(c[2]), c2i = cimag(c[2]), c3r = creal(c[3]), c3i = cimag(c[3]);
+    const double *restrict a0r = a0, *restrict a1r = a1, *restrict b0r = b0, *restrict b1r = b1,
+                 *restrict a0i = a0 + rr, *restrict a1i = a1 + rr, *restrict b0i = b0 + rr,
+                 *restrict b1i = b1 + rr;
+    double *restrict ore = out, *restrict oim = out + rr;
+    size_t k0 = 0;
+#if COL_VEC
+    for (; k0 + VW <= rr; k0 += VW) {
+        vd x0r, x0i, x1r, x1i, y0r, y0i, y1r, y1i;
+        VLD(x0r, a0r + k0); VLD(x0i, a0i + k0); VLD(x1r, a1r + k0); VLD(x1i, a1i + k0);
+        VLD(y0r, b0r + k0); VLD(y0i, b0i + k0); VLD(y1r, b1r + k0); VLD(y1i, b1i + k0);
+        vd sr = c0r * x0r - c0i * x0i + c1r * x1r - c1i * x1i + c2r * y0r - c2i * y0i +
+                c3r * y1r - c3i * y1i;
+        vd si = c0r * x0i + c0i * x0r + c1r * x1i + c1i * x1r + c2r * y0i + c2i * y0r +
+                c3r * y1i + c3i * y1r;
+        VST(ore + k0, sr);
+        VST(oim + k0, si);
+    }
+#endif
+    for (size_t k = k0; k < rr; ++k) {   /* planes: real parts, then imaginary parts */
+        ore[k] = c0r * a0r[k] - c0i * a0i[k] + c1r * a1r[k] - c1i * a1i[k] +
+                 c2r * b0r[k] - c2i * b0i[k] + c3r * b1r[k] - c3i * b1i[k];
+        oim[k] = c0r * a0i[k] + c0i * a0r[k] + c1r * a1i[k] + c1i * a1r[k] +
+                 c2r * b0i[k] + c2i * b0r[k] + c3r * b1i[k] + c3i * b1r[k];
+    }
     return RS_OK;
 }
 
@@ -1642,9 +1864,17 @@ static int setup(rs_instance *in) {
     in->wLU = malloc((size_t)r * r * sizeof(cplx));
     in->wpiv = malloc((size_t)r * sizeof(int));
     in->Ecur = malloc(n2n2 * sizeof(double));
-    in->cW = in->eW = in->eh = NAN;
+    in->cW = in->eW = in->eh = in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
+    {   /* the poles belong to the matrices with every bearing attached */
+        int attached = 1;
+        for (int k = 0; k < nb; ++k) if (par[N_FIXED_PAR + 3 * nu + k] != 0) attached = 0;
+        in->npl = attached ? m->npole : 0;
+        in->pl = malloc((size_t)(in->npl ? in->npl : 1) * sizeof(cplx));
+        for (int k = 0; k < in->npl && in->pl; ++k)
+            in->pl[k] = m->poles[2 * k] + I * m->poles[2 * k + 1];
+    }
     in->eth[0] = in->eth[1] = NAN;
     in->ethn = 0;
     in->sW[0] = in->sW[1] = NAN;
@@ -1669,7 +1899,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
