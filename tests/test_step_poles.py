@@ -34,7 +34,7 @@ def files(system, tmp_path_factory):
 def test_poles_make_the_reduced_dynamic_stiffness_singular(system):
     a = model_arrays(system)
     poles = a["table_poles"][:, 0] + 1j * a["table_poles"][:, 1]
-    # the default rotor: the first bending critical's forward and backward pair, both signs
+    # the default rotor: the first bending critical's backward and forward poles, both signs
     assert np.sum(np.abs(np.abs(poles.real) - TWO_PI * 165.0) < TWO_PI * 5.0) == 4, poles
     phi = a["phi"]
     kr, cr = phi.T @ system.K(0.0) @ phi, phi.T @ system.C(0.0) @ phi
@@ -43,7 +43,13 @@ def test_poles_make_the_reduced_dynamic_stiffness_singular(system):
         d = kr - p * p * mr + 1j * p * (cr + p * gr)
         sv = np.linalg.svd(d, compute_uv=False)
         assert sv[-1] < 1e-9 * sv[0], (p, sv[-1] / sv[0])
-        assert abs(p.imag) <= 0.05 * abs(p.real)
+        assert abs(p.imag) <= 0.5 * abs(p.real)
+    # the rigid-body modes on the soft bearings (5.6 and 13 Hz): each x/y pair kept once
+    low = poles[(poles.real > 0) & (poles.real < TWO_PI * 20.0)]
+    assert low.size == 2, low
+    for i, p in enumerate(poles):
+        for q in poles[i + 1:]:
+            assert abs(p - q) >= 0.5 * min(abs(p.imag), abs(q.imag)), (p, q)
 
 
 def test_undamped_criticals_are_left_to_the_windows():
@@ -55,10 +61,12 @@ def test_undamped_criticals_are_left_to_the_windows():
     assert a["window_speed"].size > 0
 
 
-def test_steady_state_next_to_the_bending_critical_is_the_harmonic_solution(system, files,
-                                                                             library):
-    """40 random speeds over 140..190 Hz, where the factored interpolation runs."""
-    speeds = np.sort(np.random.default_rng(20261222).uniform(140.0, 190.0, 40)) * TWO_PI
+@pytest.mark.parametrize("lo_hz, hi_hz", [(140.0, 190.0), (5.0, 25.0)])
+def test_steady_state_next_to_the_poles_is_the_harmonic_solution(system, files, library, lo_hz,
+                                                                 hi_hz):
+    """40 random speeds next to the first bending critical, and next to the rigid-body
+    criticals on the soft bearings: where the factored interpolation runs."""
+    speeds = np.sort(np.random.default_rng(20261222).uniform(lo_hz, hi_hz, 40)) * TWO_PI
     qs = harmonic_response(system, speeds, forcing_vectors(system, EXC))
     dofs = probe_dofs(system)
     t = np.arange(0.0, 0.004 + 1e-12, 1e-3)

@@ -35,11 +35,12 @@ Arrays (``nd`` DOFs = 4 per node, ``r`` reduced modes, ``nb`` bearings, ``np`` p
                             resolve: within 20 table spacings of +-these the C step uses the
                             reduced model's 1X response with a static high-mode correction
     table_poles  (npole, 2) complex critical speeds p (re, im; rad/s) of the reduced model
-                            (the roots of det(Kr - W^2 + i W (Cr + W Gr)) in W) that are
-                            lightly damped (|Im p| <= 0.05 |Re p|) yet resolved by the
-                            table grid (|Im p| >= 2 speed_step), |Re p| <= 1.1 max_speed:
-                            the C step interpolates the speed tables near them as
-                            (W - p)^k times each block (see complex_critical_speeds)
+                            (the roots of det(Kr - W^2 + i W (Cr + W Gr)) in W) with
+                            |Im p| <= 0.5 |Re p|, resolved by the table grid (|Im p| >=
+                            2 speed_step), |Re p| <= 1.1 max_speed, a pair closer than half
+                            its |Im p| kept once: the C step interpolates the speed tables
+                            near them as (W - p)^k times each block
+                            (see complex_critical_speeds)
     ecc_x_f0, ecc_x_f90, ecc_y_f0, ecc_y_f90   (6, nd)  force per unit W^2 of the unit
                  eccentricity coefficient z^i in x (resp. y), f0 and f90 as in rotorfe.forcing
     bow_x_b0, bow_x_b90, bow_y_b0, bow_y_b90   (6, nd)  nodal bow of the unit coefficient z^i
@@ -357,10 +358,13 @@ def complex_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: flo
 
     The synchronous response ``D(W)^-1 f`` of the reduced model, ``D(W) = Kr + W (i Cr) +
     W^2 (i Gr - I)``, is singular at the roots ``p`` of ``det D(W)``: the eigenvalues of the
-    quadratic pencil in ``W``.  Kept: the lightly damped ones (``|Im p| <= 0.05 |Re p|``), near
-    which a cubic Hermite of the response converges slowly, that the table grid resolves
-    (``|Im p| >= 2 speed_step``; narrower ones are windows, see
-    :func:`unresolved_critical_speeds`), with ``|Re p| <= 1.1 max_speed``.
+    quadratic pencil in ``W``.  Kept: those near the real axis (``|Im p| <= 0.5 |Re p|``),
+    near which a cubic Hermite of the response converges slowly, that the table grid
+    resolves (``|Im p| >= 2 speed_step``; narrower ones are windows, see
+    :func:`unresolved_critical_speeds`), with ``|Re p| <= 1.1 max_speed``.  Of two poles
+    closer than half the imaginary part of either (the near-degenerate x/y pair of a mode on
+    isotropic bearings, split a little by gyroscopics) one is kept: the unbalance response has
+    a simple pole there, and factoring it twice would amplify the interpolation error.
 
     Returns
     -------
@@ -377,10 +381,14 @@ def complex_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: flo
     lam = scipy.linalg.eigvals(np.block([[z, eye], [-kr, -1j * cr]]),
                                np.block([[eye, z], [z, 1j * gr - mr]]))
     lam = lam[np.isfinite(lam)]
-    keep = ((np.abs(lam.imag) <= 0.05 * np.abs(lam.real))
+    keep = ((np.abs(lam.imag) <= 0.5 * np.abs(lam.real))
             & (np.abs(lam.imag) >= 2.0 * speed_step)
             & (np.abs(lam.real) <= 1.1 * max_speed))
-    lam = np.sort_complex(lam[keep])
+    kept: list[complex] = []
+    for p in np.sort_complex(lam[keep]):
+        if not any(abs(p - q) < 0.5 * min(abs(p.imag), abs(q.imag)) for q in kept):
+            kept.append(complex(p))
+    lam = np.array(kept, dtype=complex)
     return np.column_stack([lam.real, lam.imag]).reshape(-1, 2)
 
 

@@ -413,7 +413,9 @@ struct rs_instance {
     cplx *wRc;                    /* 4 r^2 + 22 r complex work: reduced_resolvent and build_X
                                      (4 r^2 + 12 r), Q1_WW (r), sweep_entry (9 r) */
     cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
-    cplx *wsq;                    /* 3 r: interpolated blocks (sweep_series, modal_load) */
+    cplx *wsq;                    /* 3 r: interpolated blocks (sweep_series) */
+    cplx *mlq;                    /* 2 r: Q1, Q2 at speed mlW (modal_load) */
+    double mlW;
     double hcW[3];                /* hermite_at's last three speeds (a step's start, middle
                                      and end), their entries and weights */
     const cplx *hcA[3], *hcB[3];
@@ -499,7 +501,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
@@ -967,10 +969,12 @@ static size_t x_entry_size(const rs_instance *in) {
 }
 
 /* x = D(W)^-1 x with D's band LU in wD (build_X), refined once (refine); work: wx, wv + 5 nd.
- * Used for X0 and X0_W, whose midpoint checks (tolerances 1e-6 and 1e-5) the unrefined
- * solves' noise fails on fine meshes (every cell then at the finest spacing: 1677 instead of
- * about 535 entries over a run-up of a 444-DOF shaft, tests/test_step_fine_mesh.py); the
- * other blocks' tolerances are far above their noise. */
+ * Used for X0, X0_W and X0_WW, whose noise the midpoint checks of X0 and X0_W (tolerances
+ * 1e-6 and 1e-5, X0_WW being X0_W's derivative) fail on fine meshes unrefined (every cell
+ * then at the finest spacing: 1677 instead of about 535 entries over a run-up of a 444-DOF
+ * shaft, tests/test_step_fine_mesh.py; with the table poles an unrefined X0_WW kept the
+ * fine mesh's first cells at the finest spacing, 277 instead of 245 entries); the other
+ * blocks' tolerances are far above their noise. */
 static void solve_refined(rs_instance *in, double W, cplx *x) {
     const rs_model *m = in->m;
     int nd = m->nd;
@@ -1135,7 +1139,7 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     bmv(m->G, nd, kl, -4 * I * W, x0w, x0ww);
     bmv(m->M, nd, kl, 2.0, x0, x0ww);
     bmv(m->G, nd, kl, -2 * I, x0, x0ww);
-    band_solve(D, nd, kl, in->piv, x0ww);
+    solve_refined(in, W, x0ww);   /* refined too: the X0_W block's derivative (below) */
     /* D X0WWW = -3 D_W X0WW - 3 D_WW X0W */
     cplx *x0www = in->wv + 4 * nd;
     for (int i = 0; i < nd; ++i) x0www[i] = 0;
@@ -1241,7 +1245,9 @@ static void pole_weights(rs_instance *in, double WA, double WB, double W, hw_t *
         iv->sa = iv->sb = 0.0;
         for (int k = 0; k < in->npl && iv->np < MAX_NEAR_POLES; ++k) {
             cplx p = in->pl[k];
-            if (fabs(Wc - creal(p)) > POLE_NEAR * fabs(cimag(p)) + len) continue;
+            double reach = POLE_NEAR * fabs(cimag(p));
+            if (reach > fabs(creal(p))) reach = fabs(creal(p));
+            if (fabs(Wc - creal(p)) > reach + len) continue;
             iv->p[iv->np++] = p;
             iv->pa *= WA - p;
             iv->pb *= WB - p;
@@ -1505,13 +1511,16 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
 /* Modal load envelope c(W) = -a Q1(W) - a^2 Phi^T M X0_WW(W) (r complex; cubic Hermite). */
 static int modal_load(rs_instance *in, double W, double a, cplx *c) {
     int r = in->m->r, nrow = in->nrow;
-    const cplx *A, *B;
-    hw_t hw;
-    if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
-    size_t oq = 4 * (size_t)nrow, o2 = 2 * (size_t)nrow;
-    cplx *q1 = in->wsq, *q2 = q1 + r;
-    interp_rows(A + oq, B + oq, (size_t)r, &hw, 2, r, q1);      /* Q1 (Q1_W), order 2 */
-    interp_rows(A + o2, B + o2, (size_t)nrow, &hw, 3, r, q2);   /* Phi^T M X0_WW, order 3 */
+    cplx *q1 = in->mlq, *q2 = q1 + r;
+    if (W != in->mlW) {   /* Q1 and Q2 kept for the last speed (a step's end is the next's start) */
+        const cplx *A, *B;
+        hw_t hw;
+        if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
+        size_t oq = 4 * (size_t)nrow, o2 = 2 * (size_t)nrow;
+        interp_rows(A + oq, B + oq, (size_t)r, &hw, 2, r, q1);      /* Q1 (Q1_W), order 2 */
+        interp_rows(A + o2, B + o2, (size_t)nrow, &hw, 3, r, q2);   /* Phi^T M X0_WW, order 3 */
+        in->mlW = W;
+    }
     for (int k = 0; k < r; ++k) c[k] = -a * q1[k] - a * a * q2[k];
     return RS_OK;
 }
@@ -1867,6 +1876,8 @@ static int setup(rs_instance *in) {
     in->cW = in->eW = in->eh = in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
+    in->mlq = malloc((size_t)2 * r * sizeof(cplx));
+    in->mlW = NAN;
     {   /* the poles belong to the matrices with every bearing attached */
         int attached = 1;
         for (int k = 0; k < nb; ++k) if (par[N_FIXED_PAR + 3 * nu + k] != 0) attached = 0;
@@ -1899,7 +1910,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -2248,7 +2259,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             if (reduced_lu(in, wc, Wm, in->wLU, in->wpiv) != RS_OK) goto done;
             lu = in->wLU;
         } else if (modal_load(in, W0, a, cm) != RS_OK || modal_load(in, Wm, a, c0) != RS_OK ||
-                   modal_load(in, W1, a, cp) != RS_OK || resolvent(in, Wm, R) != RS_OK)
+                   resolvent(in, Wm, R) != RS_OK || modal_load(in, W1, a, cp) != RS_OK)
             goto done;
         double thm = th0 + 0.5 * W0 * h + 0.125 * a * h * h, ch = 0.125 * a * h * h;
         cplx em = cos(thm) + I * sin(thm), ec = (cos(ch) + I * sin(ch)) * em;
