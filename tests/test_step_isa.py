@@ -69,23 +69,26 @@ def test_the_cpu_picks_the_code_and_both_give_the_same_trajectory(library, model
         assert err > 0          # two machine codes really ran
 
 
-def _rsbench(cmd, model, base_env, **env) -> tuple[str, float]:
-    """(isa, checksum) of rsbench on the model: 200 steps per figure, one repeat; base_env
-    without ROTORSTEP_ISA, plus env."""
+def _rsbench(cmd, model, base_env, **env) -> tuple[str, float, float]:
+    """(isa, checksum, checksum_abs) of rsbench on the model: 200 steps per figure, one
+    repeat; base_env without ROTORSTEP_ISA, plus env."""
     full = {k: v for k, v in base_env.items() if k != "ROTORSTEP_ISA"}
     full.update(env)
     res = subprocess.run([*cmd, str(model), "200", "1"], env=full, capture_output=True,
                          text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     info = dict(line.split(" ", 1) for line in res.stderr.replace("\r", "").splitlines()
-                if line.startswith(("isa ", "checksum ")))
-    return info["isa"], float(info["checksum"])
+                if line.startswith(("isa ", "checksum ", "checksum_abs ")))
+    return info["isa"], float(info["checksum"]), float(info["checksum_abs"])
 
 
 def test_win64_under_wine_runs_the_same_two_codes(model_file, tmp_path):
     """The win64 build (mingw-w64, step.WIN64_FLAGS) under Wine picks the AVX2 copy where the
     CPU has AVX2 and FMA, and each of its two codes gives what the same code gives on Linux
-    (another libm: equal to rounding)."""
+    to rounding (another libm, and in the AVX2 copy another compiler's choice of which
+    products to fuse into FMAs): the checksum, a sum of signed outputs that largely cancel,
+    within 1e-12 of the sum of their magnitudes (measured 7.9e-14 for the AVX2 copy on the
+    table poles' complex arithmetic, 0 for the baseline)."""
     import shutil
 
     import native_support as ns
@@ -104,10 +107,10 @@ def test_win64_under_wine_runs_the_same_two_codes(model_file, tmp_path):
                                ("win64", [wine, str(win)], ns.wine_env())):
         results[tag] = (_rsbench(cmd, model_file, base_env),
                         _rsbench(cmd, model_file, base_env, ROTORSTEP_ISA="baseline"))
-    for tag, ((isa_cpu, _), (isa_base, _)) in results.items():
+    for tag, ((isa_cpu, _, _), (isa_base, _, _)) in results.items():
         assert (isa_cpu, isa_base) == (expect, "baseline"), tag
     for k in (0, 1):
-        a, b = results["linux"][k][1], results["win64"][k][1]
-        assert abs(a - b) <= 1e-12 * abs(a), (k, a, b)
+        (_, a, scale), (_, b, _) = results["linux"][k], results["win64"][k]
+        assert abs(a - b) <= 1e-12 * scale, (k, a, b, scale)
     if expect != "baseline":
         assert results["linux"][0][1] != results["linux"][1][1]

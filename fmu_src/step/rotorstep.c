@@ -569,6 +569,23 @@ int rs_get_param(const rs_instance *in, int index, double *value) {
 }
 
 /* ------------------------------------------------------------------ linear algebra */
+/* GNU C vectors for the products below (col_mv and friends, matmul, bmv): VW doubles, 4 with
+ * AVX (the AVX2 copy), 2 with SSE2; elsewhere plain loops. */
+#if defined(__GNUC__)
+#if defined(__AVX__)
+#define VW 4
+#else
+#define VW 2
+#endif
+typedef double vd __attribute__((vector_size(8 * VW)));
+typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks */
+#define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
+#define VST(p, v) memcpy((p), &(v), sizeof(vd))
+#define COL_VEC 1
+#else
+#define COL_VEC 0
+#endif
+
 static inline double norm2(cplx z) { return creal(z) * creal(z) + cimag(z) * cimag(z); }
 
 /* Band LU with partial pivoting of a dense-stored n x n complex matrix with half bandwidth
@@ -651,8 +668,33 @@ static void refine(const double *Kt, const double *Mm, const double *Ct, const d
 static void bmv(const double *A, int n, int kl, cplx alpha, const cplx *x, cplx *y) {
     for (int i = 0; i < n; ++i) {
         int j0 = i - kl > 0 ? i - kl : 0, j1 = i + kl < n - 1 ? i + kl : n - 1;
-        cplx s = 0;
-        for (int j = j0; j <= j1; ++j) s += A[(size_t)i * n + j] * x[j];
+        const double *restrict a = A + (size_t)i * n;
+        const double *restrict xd = (const double *)x;
+        cplx s;
+#if COL_VEC
+        /* the real and imaginary parts together: VW / 2 complex entries of x per vector
+         * (two partial sums with AVX, one with SSE2) */
+        vd acc = {0}, xv;
+        int j = j0;
+#if VW == 4
+        for (; j + 1 <= j1; j += 2) {
+            vd av = {a[j], a[j], a[j + 1], a[j + 1]};
+            VLD(xv, xd + 2 * j);
+            acc += av * xv;
+        }
+        s = (acc[0] + acc[2]) + I * (acc[1] + acc[3]);
+#else
+        for (; j <= j1; ++j) {
+            VLD(xv, xd + 2 * j);
+            acc += a[j] * xv;
+        }
+        s = acc[0] + I * acc[1];
+#endif
+        for (; j <= j1; ++j) s += a[j] * x[j];
+#else
+        s = 0;
+        for (int j = j0; j <= j1; ++j) s += a[j] * x[j];
+#endif
         y[i] += alpha * s;
     }
 }
@@ -686,46 +728,15 @@ static void lu_real_solve(const double *a, int n, const int *piv, double *b, int
         for (int i = k + 1; i < n; ++i)
             for (int c = 0; c < nrhs; ++c) b[i * nrhs + c] -= a[i * n + k] * b[k * nrhs + c];
     }
-    for (int k = n - 1; k >= 0; --k)
-        for (int c = 0; c < nrhs; ++c) {
-            double s = b[k * nrhs + c];
-            for (int j = k + 1; j < n; ++j) s -= a[k * n + j] * b[j * nrhs + c];
-            b[k * nrhs + c] = s / a[k * n + k];
+    for (int k = n - 1; k >= 0; --k) {   /* row k at once (vectorised over the columns) */
+        double *restrict bk = b + (size_t)k * nrhs;
+        for (int j = k + 1; j < n; ++j) {
+            const double *restrict bj = b + (size_t)j * nrhs;
+            double akj = a[k * n + j];
+            for (int c = 0; c < nrhs; ++c) bk[c] -= akj * bj[c];
         }
-}
-
-/* c = a b (n x n, row-major).  Tiles of 4 x 4 entries of c held in registers over the
- * whole sum (the products of expm dominate a propagator's cost); each entry's sum runs over
- * k in order, as in the plain triple loop, so the result is the same to the bit. */
-static void matmul(const double *a, const double *b, double *c, int n) {
-    int i = 0;
-    for (; i + 4 <= n; i += 4) {
-        const double *a0 = a + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
-        int j = 0;
-        for (; j + 4 <= n; j += 4) {
-            double t[4][4] = {{0}};
-            for (int k = 0; k < n; ++k) {
-                const double *bk = b + (size_t)k * n + j;
-                double x[4] = {a0[k], a1[k], a2[k], a3[k]};
-                for (int p = 0; p < 4; ++p)
-                    for (int q = 0; q < 4; ++q) t[p][q] += x[p] * bk[q];
-            }
-            for (int p = 0; p < 4; ++p)
-                for (int q = 0; q < 4; ++q) c[(size_t)(i + p) * n + j + q] = t[p][q];
-        }
-        for (; j < n; ++j)
-            for (int p = 0; p < 4; ++p) {
-                double t = 0.0;
-                for (int k = 0; k < n; ++k) t += a[(size_t)(i + p) * n + k] * b[(size_t)k * n + j];
-                c[(size_t)(i + p) * n + j] = t;
-            }
+        for (int c = 0; c < nrhs; ++c) bk[c] /= a[k * n + k];
     }
-    for (; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            double t = 0.0;
-            for (int k = 0; k < n; ++k) t += a[(size_t)i * n + k] * b[(size_t)k * n + j];
-            c[(size_t)i * n + j] = t;
-        }
 }
 
 /* Products with matrices stored by columns (column k at A + k lda, rows 0 .. n-1), as the
@@ -735,20 +746,6 @@ static void matmul(const double *a, const double *b, double *c, int n) {
  * once per column); the last rows as one vector overlapping the rows before (which get the
  * same sums again), row by row only when n is below a vector.  Each row's sum runs over the
  * columns in order. */
-#if defined(__GNUC__)
-#if defined(__AVX__)
-#define VW 4
-#else
-#define VW 2
-#endif
-typedef double vd __attribute__((vector_size(8 * VW)));
-typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks */
-#define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
-#define VST(p, v) memcpy((p), &(v), sizeof(vd))
-#define COL_VEC 1
-#else
-#define COL_VEC 0
-#endif
 
 /* y = A x + B z over m columns (B NULL: y = A x). */
 static void col_mv(const double *restrict A, const double *restrict B, int lda, int n, int m,
@@ -862,6 +859,59 @@ static void col_cmv(const double *restrict Ar, const double *restrict Ai, int n,
         yr[i] = sr;
         yi[i] = si;
     }
+}
+
+/* c = a b (n x n, row-major).  Tiles of 4 rows x 2 vectors of c (4 x 8 entries with AVX,
+ * 4 x 4 with SSE2) held in registers over the whole sum (the products of expm dominate a
+ * propagator's cost), then 4 x 1 vector, then 4 x 1 entries; each entry's sum runs over k
+ * in order, as in the plain triple loop (the same to the bit in the baseline code; the AVX2
+ * copy contracts the sums into FMAs). */
+static void matmul(const double *a, const double *b, double *c, int n) {
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        const double *a0 = a + (size_t)i * n, *a1 = a0 + n, *a2 = a1 + n, *a3 = a2 + n;
+        double *c0 = c + (size_t)i * n, *c1 = c0 + n, *c2 = c1 + n, *c3 = c2 + n;
+        int j = 0;
+#if COL_VEC
+        for (; j + 2 * VW <= n; j += 2 * VW) {
+            vd t00 = {0}, t01 = {0}, t10 = {0}, t11 = {0}, t20 = {0}, t21 = {0}, t30 = {0},
+               t31 = {0}, b0, b1;
+            for (int k = 0; k < n; ++k) {
+                const double *bk = b + (size_t)k * n + j;
+                VLD(b0, bk);
+                VLD(b1, bk + VW);
+                t00 += a0[k] * b0; t01 += a0[k] * b1;
+                t10 += a1[k] * b0; t11 += a1[k] * b1;
+                t20 += a2[k] * b0; t21 += a2[k] * b1;
+                t30 += a3[k] * b0; t31 += a3[k] * b1;
+            }
+            VST(c0 + j, t00); VST(c0 + j + VW, t01);
+            VST(c1 + j, t10); VST(c1 + j + VW, t11);
+            VST(c2 + j, t20); VST(c2 + j + VW, t21);
+            VST(c3 + j, t30); VST(c3 + j + VW, t31);
+        }
+        for (; j + VW <= n; j += VW) {
+            vd t0 = {0}, t1 = {0}, t2 = {0}, t3 = {0}, b0;
+            for (int k = 0; k < n; ++k) {
+                VLD(b0, b + (size_t)k * n + j);
+                t0 += a0[k] * b0; t1 += a1[k] * b0; t2 += a2[k] * b0; t3 += a3[k] * b0;
+            }
+            VST(c0 + j, t0); VST(c1 + j, t1); VST(c2 + j, t2); VST(c3 + j, t3);
+        }
+#endif
+        for (; j < n; ++j)
+            for (int p = 0; p < 4; ++p) {
+                double t = 0.0;
+                for (int k = 0; k < n; ++k) t += a[(size_t)(i + p) * n + k] * b[(size_t)k * n + j];
+                c[(size_t)(i + p) * n + j] = t;
+            }
+    }
+    for (; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double t = 0.0;
+            for (int k = 0; k < n; ++k) t += a[(size_t)i * n + k] * b[(size_t)k * n + j];
+            c[(size_t)i * n + j] = t;
+        }
 }
 
 /* Matrix exponential by Pade(13) scaling and squaring (Higham 2005).  a (n x n) is

@@ -10,14 +10,20 @@
  * yardstick of the machine itself, independent of the step: ns per product of a fixed
  * 28 x 28 matrix with a vector (the size of the default rotor's propagator; median over
  * REPEATS), so that figures measured on different days can be compared (this code and its
- * flags stay fixed).
+ * flags stay fixed).  On stderr: checksum (the sum of output 0 over every step run),
+ * checksum_abs (the sum of its magnitude: the checksum's scale) and isa (rs_isa).
  */
 #include "rotorstep.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+/* sum of |output 0| over every step run (the scale of the checksum, a sum of signed values
+ * that largely cancel) */
+static double sink_abs;
 
 /* process CPU time: the machine is shared, wall time would count other processes */
 static double now(void) { return (double)clock() / CLOCKS_PER_SEC; }
@@ -43,6 +49,7 @@ static double run(rs_instance *in, rs_layout_t l, int n, int mode, double *sink)
             exit(1);
         }
         *sink += rs_outputs(in)[0];
+        sink_abs += fabs(rs_outputs(in)[0]);
     }
     double dt = now() - t0;
     free(u);
@@ -109,7 +116,7 @@ int main(int argc, char **argv) {
     for (int r = 0; r < reps; ++r) v[r] = yardstick_ns(&sink);
     qsort(v, (size_t)reps, sizeof(double), cmp);
     printf("yardstick_matvec28_ns %.6g\n", v[reps / 2]);
-    fprintf(stderr, "checksum %.17g\nisa %s\n", sink, rs_isa());
+    fprintf(stderr, "checksum %.17g\nchecksum_abs %.17g\nisa %s\n", sink, sink_abs, rs_isa());
     free(v);
     rs_free(in);
     rs_model_free(m);
