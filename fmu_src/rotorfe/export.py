@@ -330,6 +330,12 @@ def cutoff_problem(cutoff_hz) -> str | None:
     return f"cutoff_hz: expected {AUTO!r} or a finite number > 0, got {cutoff_hz!r}"
 
 
+def _reduced_matrices(system: RotorSystem, phi: np.ndarray):
+    """Kr, Cr, Gr of the mass-normalised basis phi (the reduced mass is the identity)."""
+    return (phi.T @ system.K(0.0) @ phi, phi.T @ system.C(0.0) @ phi,
+            phi.T @ system.G @ phi)
+
+
 def resonance_half_width(system: RotorSystem, phi: np.ndarray, max_speed: float,
                          n_speeds: int = 9) -> float:
     """Smallest half-power half-width |Re(lambda)| (rad/s) of the reduced model's poles whose
@@ -339,9 +345,7 @@ def resonance_half_width(system: RotorSystem, phi: np.ndarray, max_speed: float,
     speed tables must resolve it.
     """
     r = phi.shape[1]
-    kr = phi.T @ system.K(0.0) @ phi
-    cr = phi.T @ system.C(0.0) @ phi
-    gr = phi.T @ system.G @ phi
+    kr, cr, gr = _reduced_matrices(system, phi)
     best = math.inf
     for w in np.linspace(0.0, max_speed, n_speeds):
         a = np.block([[np.zeros((r, r)), np.eye(r)], [-kr, -(cr + w * gr)]])
@@ -372,14 +376,11 @@ def complex_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: flo
         Shape (npole, 2): real and imaginary parts (rad/s), sorted by real part.
     """
     r = phi.shape[1]
-    kr = phi.T @ system.K(0.0) @ phi
-    cr = phi.T @ system.C(0.0) @ phi
-    gr = phi.T @ system.G @ phi
-    mr = phi.T @ system.M @ phi
+    kr, cr, gr = _reduced_matrices(system, phi)
     z, eye = np.zeros((r, r)), np.eye(r)
-    # linearised pencil: [0 I; -Kr -iCr] v = W [I 0; 0 iGr - Mr] v
+    # linearised pencil: [0 I; -Kr -iCr] v = W [I 0; 0 iGr - I] v
     lam = scipy.linalg.eigvals(np.block([[z, eye], [-kr, -1j * cr]]),
-                               np.block([[eye, z], [z, 1j * gr - mr]]))
+                               np.block([[eye, z], [z, 1j * gr - eye]]))
     lam = lam[np.isfinite(lam)]
     keep = ((np.abs(lam.imag) <= 0.5 * np.abs(lam.real))
             & (np.abs(lam.imag) >= 2.0 * speed_step)
@@ -401,9 +402,7 @@ def unresolved_critical_speeds(system: RotorSystem, phi: np.ndarray, max_speed: 
     stiffening moves it with speed).
     """
     r = phi.shape[1]
-    kr = phi.T @ system.K(0.0) @ phi
-    cr = phi.T @ system.C(0.0) @ phi
-    gr = phi.T @ system.G @ phi
+    kr, cr, gr = _reduced_matrices(system, phi)
 
     def poles(w):
         return np.linalg.eigvals(np.block([[np.zeros((r, r)), np.eye(r)],

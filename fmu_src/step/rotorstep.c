@@ -413,8 +413,10 @@ struct rs_instance {
     cplx *wRc;                    /* 4 r^2 + 22 r complex work: reduced_resolvent and build_X
                                      (4 r^2 + 12 r), Q1_WW (r), sweep_entry (9 r) */
     cplx *sP;                     /* sweep series at two speeds: 2 x 2r (sweep_series) */
+    double sW[2], sA[2];          /* their speed and speed derivative */
     cplx *wsq;                    /* 3 r: interpolated blocks (sweep_series) */
     cplx *mlq;                    /* 2 r: Q1, Q2 at speed mlW (modal_load) */
+    cplx *wchk;                   /* x_check's interpolant: max(r^2, nrow, 2 nod) */
     double mlW;
     double hcW[3];                /* hermite_at's last three speeds (a step's start, middle
                                      and end), their entries and weights */
@@ -428,7 +430,6 @@ struct rs_instance {
     double eth[2];                /* e^{i th} at the last two angles asked (expi) */
     cplx ethv[2];
     int ethn;
-    double sW[2], sA[2];          /* their speed and speed derivative */
     int snext, series;            /* slot to fill next; series allowed (rs_set_sweep_series) */
     long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
@@ -501,7 +502,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
@@ -1278,10 +1279,10 @@ static const cplx *X_at(rs_instance *in, int j) {
  * rad/s next to the default rotor's bending critical it then misses its check by 2.2x and
  * with 4 passes (0.70; measured, not derived: a factor more than the block's actual order
  * amplifies the interpolation error where pi is small, as 6 and 7 show).  Near: |W_mid -
- * Re p| <= POLE_NEAR |Im p| + the interval.  Over rsbench's 35 s run-up from a fresh
- * instance: 359 entries with 5, 333 with 10, 317 with 20, 535 without poles; complex weights
- * cost more per step where they apply (callgrind over rsbench's 20 s run-up with tables
- * warm: +3.8 %, +5.0 %, +7.2 % against the plain tables), so 10. */
+ * Re p| <= min(POLE_NEAR |Im p|, |Re p|) + the interval.  Over rsbench's 35 s run-up from a
+ * fresh instance: 271 entries with 5, 245 with 10, 229 with 20, 535 without poles; complex
+ * weights cost more per step where they apply (callgrind over rsbench's 20 s run-up with
+ * tables warm: +5.6 %, +6.8 %, +9.0 % against the plain tables), so 10. */
 #define POLE_NEAR 10.0
 
 static void pole_weights(rs_instance *in, double WA, double WB, double W, hw_t *h) {
@@ -1334,6 +1335,95 @@ static void cubic_weights(double u, double dw, double *w) {
     w[3] = (u3 - u2) * dw;
 }
 
+/* out[i] = w[0] fa[i] + w[1] dfa[i] + w[2] fb[i] + w[3] dfb[i] over n complex numbers, taken
+ * as 2 n doubles (vectorised): a Hermite interpolant (hermite_at) of table blocks whose
+ * derivative block lies at an offset d from the value block in both entries. */
+static void hermite_rows(const cplx *A, const cplx *B, size_t d, const double *w, int n,
+                         cplx *out) {
+    const double *restrict fa = (const double *)A, *restrict dfa = (const double *)(A + d),
+                 *restrict fb = (const double *)B, *restrict dfb = (const double *)(B + d);
+    double *restrict o = (double *)out;
+    double w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
+    for (int i = 0; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
+}
+
+/* hermite_rows for a block with poles of order k at the table poles (block_weights). */
+static void interp_rows(const cplx *A, const cplx *B, size_t d, const hw_t *h, int k, int n,
+                        cplx *out) {
+    if (!h->np) { hermite_rows(A, B, d, h->w, n, out); return; }
+    cplx c[4];
+    block_weights(h, k, c);
+    const double *src[4] = {(const double *)A, (const double *)(A + d), (const double *)B,
+                            (const double *)(B + d)};
+    double *o = (double *)out;
+    int i = 0;
+#if COL_VEC
+    /* VW / 2 complex numbers per vector: x c = x Re c + swap(x) (-Im c, Im c) */
+    vd cre[4], cim[4];
+    for (int q = 0; q < 4; ++q)
+        for (int l = 0; l < VW; ++l) {
+            cre[q][l] = creal(c[q]);
+            cim[q][l] = l % 2 ? cimag(c[q]) : -cimag(c[q]);
+        }
+#if VW == 4
+    const vlong swap = {1, 0, 3, 2};
+#else
+    const vlong swap = {1, 0};
+#endif
+    for (; 2 * i + VW <= 2 * n; i += VW / 2) {
+        vd acc = {0}, x;
+        for (int q = 0; q < 4; ++q) {
+            VLD(x, src[q] + 2 * i);
+            acc += x * cre[q] + __builtin_shuffle(x, swap) * cim[q];
+        }
+        VST(o + 2 * i, acc);
+    }
+#endif
+    for (; i < n; ++i) out[i] = c[0] * A[i] + c[1] * A[d + i] + c[2] * B[i] + c[3] * B[d + i];
+}
+
+/* The reduced resolvent's interpolant in its split layout (to_split): out (2 rr doubles, the
+ * real parts, then the imaginary parts) from the split blocks a0 (value) and a1 (derivative)
+ * at the interval's start and b0, b1 at its end; pole order 1 (block_weights).  resolvent
+ * and x_check. */
+static void split_rows(const double *a0, const double *a1, const double *b0, const double *b1,
+                       size_t rr, const hw_t *hw, double *out) {
+    if (!hw->np) {   /* elementwise over both planes (vectorised) */
+        double h00 = hw->w[0], h10 = hw->w[1], h01 = hw->w[2], h11 = hw->w[3];
+        for (size_t k = 0; k < 2 * rr; ++k)
+            out[k] = h00 * a0[k] + h10 * a1[k] + h01 * b0[k] + h11 * b1[k];
+        return;
+    }
+    cplx c[4];
+    block_weights(hw, 1, c);
+    double c0r = creal(c[0]), c0i = cimag(c[0]), c1r = creal(c[1]), c1i = cimag(c[1]),
+           c2r = creal(c[2]), c2i = cimag(c[2]), c3r = creal(c[3]), c3i = cimag(c[3]);
+    const double *restrict a0r = a0, *restrict a1r = a1, *restrict b0r = b0, *restrict b1r = b1,
+                 *restrict a0i = a0 + rr, *restrict a1i = a1 + rr, *restrict b0i = b0 + rr,
+                 *restrict b1i = b1 + rr;
+    double *restrict ore = out, *restrict oim = out + rr;
+    size_t k0 = 0;
+#if COL_VEC
+    for (; k0 + VW <= rr; k0 += VW) {
+        vd x0r, x0i, x1r, x1i, y0r, y0i, y1r, y1i;
+        VLD(x0r, a0r + k0); VLD(x0i, a0i + k0); VLD(x1r, a1r + k0); VLD(x1i, a1i + k0);
+        VLD(y0r, b0r + k0); VLD(y0i, b0i + k0); VLD(y1r, b1r + k0); VLD(y1i, b1i + k0);
+        vd sr = c0r * x0r - c0i * x0i + c1r * x1r - c1i * x1i + c2r * y0r - c2i * y0i +
+                c3r * y1r - c3i * y1i;
+        vd si = c0r * x0i + c0i * x0r + c1r * x1i + c1i * x1r + c2r * y0i + c2i * y0r +
+                c3r * y1i + c3i * y1r;
+        VST(ore + k0, sr);
+        VST(oim + k0, si);
+    }
+#endif
+    for (size_t k = k0; k < rr; ++k) {   /* planes: real parts, then imaginary parts */
+        ore[k] = c0r * a0r[k] - c0i * a0i[k] + c1r * a1r[k] - c1i * a1i[k] +
+                 c2r * b0r[k] - c2i * b0i[k] + c3r * b1r[k] - c3i * b1i[k];
+        oim[k] = c0r * a0i[k] + c0i * a0r[k] + c1r * a1i[k] + c1i * a1r[k] +
+                 c2r * b0i[k] + c2i * b0r[k] + c3r * b1i[k] + c3i * b1r[k];
+    }
+}
+
 /* Tolerances of the midpoint check per block (the error at the spacing kept is about a
  * sixteenth): X0 rows; X0_W (the velocity's sweep term and X0's slope); Phi^T M X0_WW (the
  * a^2 load); Q1 (the sweep load); the reduced resolvent; the high-mode rows (a and a^2 terms
@@ -1365,32 +1455,31 @@ static int x_check(rs_instance *in, int ja, int jm, int jb, double dw, double *w
     size_t len[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     size_t der[9] = {nrow, nrow, nrow, r, r * r, 2 * nod, r, r, r};
     int order[9] = {1, 2, 3, 2, 1, 2, 3, 4, 4};   /* block 5: 2 for G1, 3 for G2 */
+    cplx *f = in->wchk;   /* the interpolant, computed as the step computes it */
     double w = 0;
     for (int b = 0; b < 9; ++b) {
         double big = 0, dev = 0;   /* squared magnitudes */
         size_t o = off[b];
-        cplx c[4], c3[4];
-        block_weights(&hw, order[b], c);
-        block_weights(&hw, 3, c3);
-        if (b == 4 && hw.np) {   /* R split (to_split): complex weights on the two planes */
-            const double *a0 = (const double *)(A + o), *a1 = a0 + 2 * r * r,
-                         *b0 = (const double *)(B + o), *b1 = b0 + 2 * r * r,
-                         *cm = (const double *)(C + o);
+        if (b == 4) {
+            const double *a0 = (const double *)(A + o), *b0 = (const double *)(B + o);
+            split_rows(a0, a0 + 2 * r * r, b0, b0 + 2 * r * r, r * r, &hw, (double *)f);
+        } else if (b == 5) {
+            interp_rows(A + o, B + o, der[b], &hw, 2, (int)nod, f);
+            interp_rows(A + o + nod, B + o + nod, der[b], &hw, 3, (int)nod, f + nod);
+        } else
+            interp_rows(A + o, B + o, der[b], &hw, order[b], (int)len[b], f);
+        if (b == 4 && hw.np) {   /* split: compare entry by entry from the two planes */
+            const double *fd = (const double *)f, *cm = (const double *)(C + o);
             size_t rr = r * r;
             for (size_t k = 0; k < rr; ++k) {
-                cplx f = c[0] * (a0[k] + I * a0[rr + k]) + c[1] * (a1[k] + I * a1[rr + k]) +
-                         c[2] * (b0[k] + I * b0[rr + k]) + c[3] * (b1[k] + I * b1[rr + k]);
                 cplx e0 = cm[k] + I * cm[rr + k];
-                double e = norm2(f - e0), cc = norm2(e0);
+                double e = norm2(fd[k] + I * fd[rr + k] - e0), cc = norm2(e0);
                 if (e > dev) dev = e;
                 if (cc > big) big = cc;
             }
         } else
             for (size_t k = 0; k < len[b]; ++k) {
-                const cplx *q = b == 5 && k >= nod ? c3 : c;
-                cplx f = q[0] * A[o + k] + q[1] * A[o + der[b] + k] + q[2] * B[o + k] +
-                         q[3] * B[o + der[b] + k];
-                double e = norm2(f - C[o + k]), cc = norm2(C[o + k]);
+                double e = norm2(f[k] - C[o + k]), cc = norm2(C[o + k]);
                 if (e > dev) dev = e;
                 if (cc > big) big = cc;
             }
@@ -1474,53 +1563,6 @@ static cplx expi(rs_instance *in, double th) {
     in->ethv[s] = cos(th) + I * sin(th);
     in->ethn = 1 - s;
     return in->ethv[s];
-}
-
-/* out[i] = w[0] fa[i] + w[1] dfa[i] + w[2] fb[i] + w[3] dfb[i] over n complex numbers, taken
- * as 2 n doubles (vectorised): a Hermite interpolant (hermite_at) of table blocks whose
- * derivative block lies at an offset d from the value block in both entries. */
-static void hermite_rows(const cplx *A, const cplx *B, size_t d, const double *w, int n,
-                         cplx *out) {
-    const double *restrict fa = (const double *)A, *restrict dfa = (const double *)(A + d),
-                 *restrict fb = (const double *)B, *restrict dfb = (const double *)(B + d);
-    double *restrict o = (double *)out;
-    double w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
-    for (int i = 0; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
-}
-
-/* hermite_rows for a block with poles of order k at the table poles (block_weights). */
-static void interp_rows(const cplx *A, const cplx *B, size_t d, const hw_t *h, int k, int n,
-                        cplx *out) {
-    if (!h->np) { hermite_rows(A, B, d, h->w, n, out); return; }
-    cplx c[4];
-    block_weights(h, k, c);
-    const double *src[4] = {(const double *)A, (const double *)(A + d), (const double *)B,
-                            (const double *)(B + d)};
-    double *o = (double *)out;
-    int i = 0;
-#if COL_VEC
-    /* VW / 2 complex numbers per vector: x c = x Re c + swap(x) (-Im c, Im c) */
-    vd cre[4], cim[4];
-    for (int q = 0; q < 4; ++q)
-        for (int l = 0; l < VW; ++l) {
-            cre[q][l] = creal(c[q]);
-            cim[q][l] = l % 2 ? cimag(c[q]) : -cimag(c[q]);
-        }
-#if VW == 4
-    const vlong swap = {1, 0, 3, 2};
-#else
-    const vlong swap = {1, 0};
-#endif
-    for (; 2 * i + VW <= 2 * n; i += VW / 2) {
-        vd acc = {0}, x;
-        for (int q = 0; q < 4; ++q) {
-            VLD(x, src[q] + 2 * i);
-            acc += x * cre[q] + __builtin_shuffle(x, swap) * cim[q];
-        }
-        VST(o + 2 * i, acc);
-    }
-#endif
-    for (; i < n; ++i) out[i] = c[0] * A[i] + c[1] * A[d + i] + c[2] * B[i] + c[3] * B[d + i];
 }
 
 /* Steady-state rows at (W, a, th): disp d[nrow] = Re(X0 e^{i th}),
@@ -1624,44 +1666,8 @@ static int resolvent(rs_instance *in, double W, double *Rout) {
     hw_t hw;
     if (hermite_at(in, W, &A, &B, &hw) != RS_OK) return RS_ERROR;
     size_t o = 4 * (size_t)nrow + 2 * (size_t)r, rr = (size_t)r * r, rr2 = 2 * rr;
-    /* elementwise over the split real and imaginary planes (vectorised) */
-    const double *a0 = (const double *)(A + o), *a1 = a0 + rr2, *b0 = (const double *)(B + o),
-                 *b1 = b0 + rr2;
-    double *out = Rout;
-    if (!hw.np) {
-        double h00 = hw.w[0], h10 = hw.w[1], h01 = hw.w[2], h11 = hw.w[3];
-        for (size_t k = 0; k < rr2; ++k)
-            out[k] = h00 * a0[k] + h10 * a1[k] + h01 * b0[k] + h11 * b1[k];
-        return RS_OK;
-    }
-    cplx c[4];   /* R: pole order 1 */
-    block_weights(&hw, 1, c);
-    double c0r = creal(c[0]), c0i = cimag(c[0]), c1r = creal(c[1]), c1i = cimag(c[1]),
-           c2r = creal(c[2]), c2i = cimag(c[2]), c3r = creal(c[3]), c3i = cimag(c[3]);
-    const double *restrict a0r = a0, *restrict a1r = a1, *restrict b0r = b0, *restrict b1r = b1,
-                 *restrict a0i = a0 + rr, *restrict a1i = a1 + rr, *restrict b0i = b0 + rr,
-                 *restrict b1i = b1 + rr;
-    double *restrict ore = out, *restrict oim = out + rr;
-    size_t k0 = 0;
-#if COL_VEC
-    for (; k0 + VW <= rr; k0 += VW) {
-        vd x0r, x0i, x1r, x1i, y0r, y0i, y1r, y1i;
-        VLD(x0r, a0r + k0); VLD(x0i, a0i + k0); VLD(x1r, a1r + k0); VLD(x1i, a1i + k0);
-        VLD(y0r, b0r + k0); VLD(y0i, b0i + k0); VLD(y1r, b1r + k0); VLD(y1i, b1i + k0);
-        vd sr = c0r * x0r - c0i * x0i + c1r * x1r - c1i * x1i + c2r * y0r - c2i * y0i +
-                c3r * y1r - c3i * y1i;
-        vd si = c0r * x0i + c0i * x0r + c1r * x1i + c1i * x1r + c2r * y0i + c2i * y0r +
-                c3r * y1i + c3i * y1r;
-        VST(ore + k0, sr);
-        VST(oim + k0, si);
-    }
-#endif
-    for (size_t k = k0; k < rr; ++k) {   /* planes: real parts, then imaginary parts */
-        ore[k] = c0r * a0r[k] - c0i * a0i[k] + c1r * a1r[k] - c1i * a1i[k] +
-                 c2r * b0r[k] - c2i * b0i[k] + c3r * b1r[k] - c3i * b1i[k];
-        oim[k] = c0r * a0i[k] + c0i * a0r[k] + c1r * a1i[k] + c1i * a1r[k] +
-                 c2r * b0i[k] + c2i * b0r[k] + c3r * b1i[k] + c3i * b1r[k];
-    }
+    const double *a0 = (const double *)(A + o), *b0 = (const double *)(B + o);
+    split_rows(a0, a0 + rr2, b0, b0 + rr2, rr, &hw, Rout);
     return RS_OK;
 }
 
@@ -1923,10 +1929,16 @@ static int setup(rs_instance *in) {
     in->wLU = malloc((size_t)r * r * sizeof(cplx));
     in->wpiv = malloc((size_t)r * sizeof(int));
     in->Ecur = malloc(n2n2 * sizeof(double));
-    in->cW = in->eW = in->eh = in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
+    in->cW = in->eW = in->eh = NAN;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
     in->mlq = malloc((size_t)2 * r * sizeof(cplx));
+    {
+        size_t nchk = (size_t)r * r;
+        if ((size_t)nrow > nchk) nchk = (size_t)nrow;
+        if (2 * (size_t)in->nod > nchk) nchk = 2 * (size_t)in->nod;
+        in->wchk = malloc(nchk * sizeof(cplx));
+    }
     in->mlW = NAN;
     {   /* the poles belong to the matrices with every bearing attached */
         int attached = 1;
@@ -1960,7 +1972,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
