@@ -434,6 +434,7 @@ struct rs_instance {
     long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
+    double *sdv, sdW, sdA, sdT;   /* steady's last rows d, v (2 nrow) at (sdW, sdA, sdT) */
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
                                      (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
@@ -502,7 +503,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
@@ -1571,6 +1572,11 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
     int nrow = in->nrow;
     int r = in->m->r, nod = in->nod;
     cplx *X0c = in->cX, *X0Wc = in->cX + nrow, *G1c = X0Wc + nrow, *G2c = G1c + nod;
+    if (W == in->sdW && a == in->sdA && th == in->sdT) {   /* a step's end is the next's start */
+        memcpy(d, in->sdv, (size_t)nrow * sizeof(double));
+        memcpy(v, in->sdv + nrow, (size_t)nrow * sizeof(double));
+        return RS_OK;
+    }
     if (W != in->cW) {   /* interpolate once per speed (the next step starts at this speed) */
         const cplx *A, *B;
         hw_t hw;
@@ -1597,6 +1603,11 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
             v[r + k] += creal(q * iwe);
         }
     }
+    memcpy(in->sdv, d, (size_t)nrow * sizeof(double));
+    memcpy(in->sdv + nrow, v, (size_t)nrow * sizeof(double));
+    in->sdW = W;
+    in->sdA = a;
+    in->sdT = th;
     return RS_OK;
 }
 
@@ -1909,6 +1920,7 @@ static int setup(rs_instance *in) {
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
     in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
+    in->sdv = malloc(2 * (size_t)nrow * sizeof(double));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
     in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (8 r) */
@@ -1929,7 +1941,7 @@ static int setup(rs_instance *in) {
     in->wLU = malloc((size_t)r * r * sizeof(cplx));
     in->wpiv = malloc((size_t)r * sizeof(int));
     in->Ecur = malloc(n2n2 * sizeof(double));
-    in->cW = in->eW = in->eh = NAN;
+    in->cW = in->eW = in->eh = in->sdW = NAN;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
     in->mlq = malloc((size_t)2 * r * sizeof(cplx));
@@ -1971,7 +1983,7 @@ static int setup(rs_instance *in) {
     if (in->Xlev) memset(in->Xlev, -1, ncell);
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
-        !in->wD || !in->wv || !in->wRc || !in->cX || !in->Ecur || !in->wsd || !in->wsf ||
+        !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->Ecur || !in->wsd || !in->wsf ||
         !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
