@@ -434,12 +434,16 @@ struct rs_instance {
     long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
+    cplx *wbp, *Bwp;              /* build_X's band products (16 nd); the bow's (4 nd, setup) */
+    int bow;                      /* Bw not all zero */
     double *sdv, sdW, sdA, sdT;   /* steady's last rows d, v (2 nrow) at (sdW, sdA, sdT) */
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
                                      (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
     double *wstep, *wsub, *wbase; /* rs_step's, advance_sub's and advance_base's scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
+    cplx *KLc, *wLc, *rLc;        /* packed multipliers (band_lu) of KLU, wD (build_X) and the
+                                     reduced LU of reduced_resolvent */
     int *Kpiv;
     double *wCt;                  /* (Cr + W Gr)^T at the step's mid speed */
     double *CrT, *GrT;            /* Cr, Gr transposed (r x r) */
@@ -503,12 +507,12 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
     free(in->wq); in->wq = NULL;
-    free(in->KLU); in->KLU = NULL; free(in->Kpiv); in->Kpiv = NULL;
+    free(in->KLU); in->KLU = NULL; free(in->KLc); free(in->wLc); free(in->rLc); in->KLc = in->wLc = in->rLc = NULL; free(in->Kpiv); in->Kpiv = NULL;
     free(in->wCt); in->wCt = NULL; free(in->CrT); free(in->GrT); free(in->wRs);
     in->CrT = in->GrT = in->wRs = NULL;
     free(in->wLU); in->wLU = NULL; free(in->wpiv); in->wpiv = NULL; free(in->wx); free(in->wy); free(in->piv);
@@ -590,9 +594,91 @@ typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks
 
 static inline double norm2(cplx z) { return creal(z) * creal(z) + cimag(z) * cimag(z); }
 
+/* Complex vector kernels (VW / 2 complex numbers per vector where GNU C vectors exist):
+ * y += alpha x, with x alpha = x Re alpha + swap(x) (-Im alpha, Im alpha) ... */
+static inline void caxpy(cplx *restrict y, cplx alpha, const cplx *restrict x, int n) {
+    int i = 0;
+#if COL_VEC
+#if VW == 4
+    const vlong swap = {1, 0, 3, 2};
+#else
+    const vlong swap = {1, 0};
+#endif
+    vd ar, ai, xv, yv;
+    for (int t = 0; t < VW; ++t) {
+        ar[t] = creal(alpha);
+        ai[t] = t % 2 ? cimag(alpha) : -cimag(alpha);
+    }
+    double *yd = (double *)y;
+    const double *xd = (const double *)x;
+    for (; 2 * i + VW <= 2 * n; i += VW / 2) {
+        VLD(xv, xd + 2 * i);
+        VLD(yv, yd + 2 * i);
+        yv += xv * ar + __builtin_shuffle(xv, swap) * ai;
+        VST(yd + 2 * i, yv);
+    }
+#endif
+    for (; i < n; ++i) y[i] += alpha * x[i];
+}
+
+/* ... and sum u_j x_j: the products (Re u Re x, Im u Im x) and (Re u Im x, Im u Re x) summed
+ * apart. */
+static inline cplx cdot(const cplx *u, const cplx *x, int n) {
+    int j = 0;
+    cplx s = 0;
+#if COL_VEC
+#if VW == 4
+    const vlong swap = {1, 0, 3, 2};
+#else
+    const vlong swap = {1, 0};
+#endif
+    vd pr = {0}, pi = {0}, uv, xv;
+    const double *ud = (const double *)u, *xd = (const double *)x;
+    for (; 2 * j + VW <= 2 * n; j += VW / 2) {
+        VLD(uv, ud + 2 * j);
+        VLD(xv, xd + 2 * j);
+        pr += uv * xv;
+        pi += uv * __builtin_shuffle(xv, swap);
+    }
+    double sr = 0, si = 0;
+    for (int t = 0; t < VW; t += 2) { sr += pr[t] - pr[t + 1]; si += pi[t] + pi[t + 1]; }
+    s = sr + I * si;
+#endif
+    for (; j < n; ++j) s += u[j] * x[j];
+    return s;
+}
+
+/* sum a_j x_j, a real, x complex */
+static inline cplx rcdot(const double *a, const cplx *x, int n) {
+    int j = 0;
+    cplx s = 0;
+#if COL_VEC
+    vd acc = {0}, xv;
+    const double *xd = (const double *)x;
+#if VW == 4
+    for (; j + 1 < n; j += 2) {
+        vd av = {a[j], a[j], a[j + 1], a[j + 1]};
+        VLD(xv, xd + 2 * j);
+        acc += av * xv;
+    }
+    s = (acc[0] + acc[2]) + I * (acc[1] + acc[3]);
+#else
+    for (; j < n; ++j) {
+        VLD(xv, xd + 2 * j);
+        acc += a[j] * xv;
+    }
+    s = acc[0] + I * acc[1];
+#endif
+#endif
+    for (; j < n; ++j) s += a[j] * x[j];
+    return s;
+}
+
 /* Band LU with partial pivoting of a dense-stored n x n complex matrix with half bandwidth
- * kl (LINPACK style: row interchanges applied step by step; U gets 2 kl super-diagonals). */
-static int band_lu(cplx *a, int n, int kl, int *piv) {
+ * kl (LINPACK style: row interchanges applied step by step; U gets 2 kl super-diagonals).
+ * lc (n kl, or NULL): step k's multipliers again, packed at lc[k kl ..] (zero past the
+ * matrix), so that band_solve's elimination reads them contiguously. */
+static int band_lu(cplx *a, int n, int kl, int *piv, cplx *lc) {
     for (int k = 0; k < n; ++k) {
         int last = k + kl < n - 1 ? k + kl : n - 1;
         int cend = k + 2 * kl < n - 1 ? k + 2 * kl : n - 1;
@@ -618,22 +704,28 @@ static int band_lu(cplx *a, int n, int kl, int *piv) {
             if (l != 0.0)
                 for (int j = k + 1; j <= cend; ++j) a[(size_t)i * n + j] -= l * a[(size_t)k * n + j];
         }
+        if (lc)
+            for (int t = 0; t < kl; ++t)
+                lc[(size_t)k * kl + t] = k + 1 + t <= last ? a[(size_t)(k + 1 + t) * n + k] : 0.0;
     }
     return 0;
 }
 
-static void band_solve(const cplx *a, int n, int kl, const int *piv, cplx *b) {
+/* b = A^-1 b from band_lu's factors (lc its packed multipliers, or NULL). */
+static void band_solve(const cplx *a, int n, int kl, const int *piv, const cplx *lc, cplx *b) {
     for (int k = 0; k < n; ++k) {
         int p = piv[k];
         if (p != k) { cplx t = b[k]; b[k] = b[p]; b[p] = t; }
         int last = k + kl < n - 1 ? k + kl : n - 1;
-        for (int i = k + 1; i <= last; ++i) b[i] -= a[(size_t)i * n + k] * b[k];
+        if (lc)
+            caxpy(b + k + 1, -b[k], lc + (size_t)k * kl, last - k);
+        else
+            for (int i = k + 1; i <= last; ++i) b[i] -= a[(size_t)i * n + k] * b[k];
     }
     for (int k = n - 1; k >= 0; --k) {
         int cend = k + 2 * kl < n - 1 ? k + 2 * kl : n - 1;
-        cplx s = b[k];
-        for (int j = k + 1; j <= cend; ++j) s -= a[(size_t)k * n + j] * b[j];
-        b[k] = s * a[(size_t)k * n + k];   /* reciprocal pivot */
+        const cplx *u = a + (size_t)k * n;
+        b[k] = (b[k] - cdot(u + k + 1, b + k + 1, cend - k)) * u[k];   /* reciprocal pivot */
     }
 }
 
@@ -646,8 +738,8 @@ static void band_solve(const cplx *a, int n, int kl, const int *piv, cplx *b) {
  * precision) this is an ordinary refinement step: no worse than none, and such fine meshes
  * then get the finer table spacing they had before. */
 static void refine(const double *Kt, const double *Mm, const double *Ct, const double *G,
-                   int n, int kl, double W, const cplx *lu, const int *piv, const cplx *b,
-                   cplx *x, cplx *r) {
+                   int n, int kl, double W, const cplx *lu, const int *piv, const cplx *lc,
+                   const cplx *b, cplx *x, cplx *r) {
     long double w = W, w2 = w * w;
     for (int i = 0; i < n; ++i) {
         int j0 = i - kl > 0 ? i - kl : 0, j1 = i + kl < n - 1 ? i + kl : n - 1;
@@ -662,7 +754,7 @@ static void refine(const double *Kt, const double *Mm, const double *Ct, const d
         }
         r[i] = (double)sr + I * (double)si;
     }
-    band_solve(lu, n, kl, piv, r);
+    band_solve(lu, n, kl, piv, lc, r);
     for (int i = 0; i < n; ++i) x[i] += r[i];
 }
 
@@ -698,6 +790,43 @@ static void bmv(const double *A, int n, int kl, cplx alpha, const cplx *x, cplx 
         for (int j = j0; j <= j1; ++j) s += a[j] * x[j];
 #endif
         y[i] += alpha * s;
+    }
+}
+
+/* p[q] = A[q] x for nq <= 4 banded real matrices (dense storage, half bandwidth kl) and a
+ * complex x, in one pass over the band: each x loaded once for all the matrices (build_X
+ * needs M, Ct, G and Ka times each of X0 and its three speed derivatives). */
+static void band_prods(const double *const *A, int nq, int n, int kl, const cplx *x,
+                       cplx *const *p) {
+    const double *xd = (const double *)x;
+    for (int i = 0; i < n; ++i) {
+        int j0 = i - kl > 0 ? i - kl : 0, j1 = i + kl < n - 1 ? i + kl : n - 1;
+        size_t o = (size_t)i * n;
+        cplx s[4] = {0, 0, 0, 0};
+        int j = j0;
+#if COL_VEC
+        vd acc[4] = {{0}, {0}, {0}, {0}}, xv;
+#if VW == 4
+        for (; j + 1 <= j1; j += 2) {
+            VLD(xv, xd + 2 * j);
+            for (int q = 0; q < nq; ++q) {
+                const double *a = A[q] + o;
+                vd av = {a[j], a[j], a[j + 1], a[j + 1]};
+                acc[q] += av * xv;
+            }
+        }
+        for (int q = 0; q < nq; ++q) s[q] = (acc[q][0] + acc[q][2]) + I * (acc[q][1] + acc[q][3]);
+#else
+        for (; j <= j1; ++j) {
+            VLD(xv, xd + 2 * j);
+            for (int q = 0; q < nq; ++q) acc[q] += A[q][o + j] * xv;
+        }
+        for (int q = 0; q < nq; ++q) s[q] = acc[q][0] + I * acc[q][1];
+#endif
+#endif
+        for (; j <= j1; ++j)
+            for (int q = 0; q < nq; ++q) s[q] += A[q][o + j] * x[j];
+        for (int q = 0; q < nq; ++q) p[q][i] = s[q];
     }
 }
 
@@ -986,7 +1115,7 @@ static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
         for (int l = 0; l < r; ++l) s += in->Krinv[k * r + l] * g[l];
         y[k] = s;
     }
-    band_solve(in->KLU, nd, m->kl, in->Kpiv, x);
+    band_solve(in->KLU, nd, m->kl, in->Kpiv, in->KLc, x);
     for (int o = 0; o < in->nod; ++o) {
         int j = in->od[o];
         cplx s = x[j];
@@ -995,15 +1124,15 @@ static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
     }
 }
 
-/* The high-mode rows of a table entry: Rf g and Rf M x at the output dofs (2 nod). */
-static void hi_rows(rs_instance *in, const cplx *g, const cplx *x2, cplx *out) {
+/* The high-mode rows of a table entry: Rf g and Rf mx2 at the output dofs (2 nod); mx2 is
+ * M x (band_prods). */
+static void hi_rows(rs_instance *in, const cplx *g, const cplx *mx2, cplx *out) {
     const rs_model *m = in->m;
     int nd = m->nd;
     cplx *x = in->wx, *gw = in->wy, *yw = in->wy + m->r;
     memcpy(x, g, (size_t)nd * sizeof(cplx));
     rf_rows(in, x, out, gw, yw);
-    for (int i = 0; i < nd; ++i) x[i] = 0;
-    bmv(m->M, nd, m->kl, 1.0, x2, x);
+    memcpy(x, mx2, (size_t)nd * sizeof(cplx));
     rf_rows(in, x, out + in->nod, gw, yw);
 }
 
@@ -1032,17 +1161,13 @@ static void solve_refined(rs_instance *in, double W, cplx *x) {
     int nd = m->nd;
     cplx *b = in->wx, *res = in->wv + 5 * (size_t)nd;
     memcpy(b, x, (size_t)nd * sizeof(cplx));
-    band_solve(in->wD, nd, m->kl, in->piv, x);
-    refine(in->Kt, m->M, in->Ct, m->G, nd, m->kl, W, in->wD, in->piv, b, x, res);
+    band_solve(in->wD, nd, m->kl, in->piv, in->wLc, x);
+    refine(in->Kt, m->M, in->Ct, m->G, nd, m->kl, W, in->wD, in->piv, in->wLc, b, x, res);
 }
 
 /* y = A x, A r x r complex row-major */
 static void cmv(const cplx *A, int r, const cplx *x, cplx *y) {
-    for (int a = 0; a < r; ++a) {
-        cplx s = 0;
-        for (int b = 0; b < r; ++b) s += A[(size_t)a * r + b] * x[b];
-        y[a] = s;
-    }
+    for (int a = 0; a < r; ++a) y[a] = cdot(A + (size_t)a * r, x, r);
 }
 
 /* y = (alpha + beta Cr + gamma Gr) x (Cr, Gr real r x r) */
@@ -1132,19 +1257,17 @@ static void sweep_entry(rs_instance *in, double W, const cplx *R, const cplx *RW
 
 /* The n-th speed derivative of the sweep load (build_X), n = 0, 1, 2:
  * Q1^(n) = Phi^T ((2 n + 1) i M X^(n) + n G X^(n) + (2 i W M + C + W G) X^(n+1) + Ka X^(n))
- * (+ Phi^T i Fu for n = 0), X^(n) the n-th derivative of X0 (xn, xn1 = X^(n), X^(n+1)).
- * g: nd work, holds the full-model vector afterwards (hi_rows takes it); q: r. */
-static void sweep_load(rs_instance *in, double W, int n, const cplx *xn, const cplx *xn1,
+ * (+ Phi^T i Fu for n = 0), X^(n) the n-th derivative of X0, from the products pn = (M, Ct,
+ * G, Ka) X^(n) and pn1 = (M, Ct, G) X^(n+1) (band_prods).  g: nd work, holds the full-model
+ * vector afterwards (hi_rows takes it); q: r. */
+static void sweep_load(rs_instance *in, double W, int n, cplx *const *pn, cplx *const *pn1,
                        cplx *g, cplx *q) {
     const rs_model *m = in->m;
-    int nd = m->nd, kl = m->kl, r = m->r;
-    for (int i = 0; i < nd; ++i) g[i] = n == 0 ? I * in->Fu[i] : 0.0;
-    bmv(m->M, nd, kl, (2.0 * n + 1.0) * I, xn, g);
-    if (n) bmv(m->G, nd, kl, (double)n, xn, g);
-    bmv(m->M, nd, kl, 2 * I * W, xn1, g);
-    bmv(in->Ct, nd, kl, 1.0, xn1, g);
-    bmv(m->G, nd, kl, W, xn1, g);
-    bmv(m->Ka, nd, kl, 1.0, xn, g);
+    int nd = m->nd, r = m->r;
+    cplx cm = (2.0 * n + 1.0) * I, cm1 = 2 * I * W;
+    for (int i = 0; i < nd; ++i)
+        g[i] = (n == 0 ? I * in->Fu[i] : 0.0) + cm * pn[0][i] + (double)n * pn[2][i] +
+               cm1 * pn1[0][i] + pn1[1][i] + W * pn1[2][i] + pn[3][i];
     for (int k = 0; k < r; ++k) {
         cplx s = 0;
         for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
@@ -1165,90 +1288,83 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
             D[ij] = in->Kt[ij] - W * W * m->M[ij] + I * W * (in->Ct[ij] + W * m->G[ij]);
         }
     }
-    if (band_lu(D, nd, kl, in->piv))
+    if (band_lu(D, nd, kl, in->piv, in->wLc))
         return fail(in, "speed %.6g rad/s: the dynamic stiffness is singular (an unsupported "
                     "rotor: every bearing detached?)", W);
     cplx *x0 = in->wv, *x0w = in->wv + nd, *x0ww = in->wv + 2 * nd, *g = in->wv + 3 * nd;
-    /* X0 = Bw + D^-1 (W^2 Fu - (D - K_shaft) Bw) (the bow taken out analytically) */
+    cplx *x0www = in->wv + 4 * nd;
+    /* P[v][q]: matrix q (M, Ct, G, Ka) times X0's v-th speed derivative */
+    cplx *P[4][4];
+    for (int v = 0; v < 4; ++v)
+        for (int q = 0; q < 4; ++q) P[v][q] = in->wbp + (size_t)(4 * v + q) * nd;
+    const double *mats[4] = {m->M, in->Ct, m->G, m->Ka};
+    /* X0 = Bw + D^-1 (W^2 Fu - (D - K_shaft) Bw) (the bow taken out analytically; the bow's
+     * products, (K_shaft - Kt, M, Ct, G) Bw, from setup) */
     for (int i = 0; i < nd; ++i) x0[i] = W * W * in->Fu[i];
-    bmv(in->Kt, nd, kl, -1.0, in->Bw, x0);
-    bmv(m->Ksh, nd, kl, 1.0, in->Bw, x0);
-    bmv(m->M, nd, kl, W * W, in->Bw, x0);
-    bmv(in->Ct, nd, kl, -I * W, in->Bw, x0);
-    bmv(m->G, nd, kl, -I * W * W, in->Bw, x0);
+    if (in->bow) {
+        const cplx *bk = in->Bwp, *bm = bk + nd, *bc = bm + nd, *bg = bc + nd;
+        for (int i = 0; i < nd; ++i)
+            x0[i] += bk[i] + W * W * bm[i] - I * W * bc[i] - I * W * W * bg[i];
+    }
     solve_refined(in, W, x0);
     for (int i = 0; i < nd; ++i) x0[i] += in->Bw[i];
+    band_prods(mats, 4, nd, kl, x0, P[0]);
     /* D X0W = 2 W Fu - D_W X0, D_W = -2 W M + i (C + 2 W G) */
-    for (int i = 0; i < nd; ++i) x0w[i] = 2 * W * in->Fu[i];
-    bmv(m->M, nd, kl, 2 * W, x0, x0w);
-    bmv(in->Ct, nd, kl, -I, x0, x0w);
-    bmv(m->G, nd, kl, -2 * I * W, x0, x0w);
+    for (int i = 0; i < nd; ++i)
+        x0w[i] = 2 * W * in->Fu[i] + 2 * W * P[0][0][i] - I * P[0][1][i] - 2 * I * W * P[0][2][i];
     solve_refined(in, W, x0w);
+    band_prods(mats, 4, nd, kl, x0w, P[1]);
     /* D X0WW = 2 Fu - 2 D_W X0W - D_WW X0, D_WW = -2 M + 2 i G */
-    for (int i = 0; i < nd; ++i) x0ww[i] = 2 * in->Fu[i];
-    bmv(m->M, nd, kl, 4 * W, x0w, x0ww);
-    bmv(in->Ct, nd, kl, -2 * I, x0w, x0ww);
-    bmv(m->G, nd, kl, -4 * I * W, x0w, x0ww);
-    bmv(m->M, nd, kl, 2.0, x0, x0ww);
-    bmv(m->G, nd, kl, -2 * I, x0, x0ww);
+    for (int i = 0; i < nd; ++i)
+        x0ww[i] = 2 * in->Fu[i] + 4 * W * P[1][0][i] - 2 * I * P[1][1][i] -
+                  4 * I * W * P[1][2][i] + 2.0 * P[0][0][i] - 2 * I * P[0][2][i];
     solve_refined(in, W, x0ww);   /* refined too: the X0_W block's derivative (below) */
+    band_prods(mats, 4, nd, kl, x0ww, P[2]);
     /* D X0WWW = -3 D_W X0WW - 3 D_WW X0W */
-    cplx *x0www = in->wv + 4 * nd;
-    for (int i = 0; i < nd; ++i) x0www[i] = 0;
-    bmv(m->M, nd, kl, 6 * W, x0ww, x0www);
-    bmv(in->Ct, nd, kl, -3 * I, x0ww, x0www);
-    bmv(m->G, nd, kl, -6 * I * W, x0ww, x0www);
-    bmv(m->M, nd, kl, 6.0, x0w, x0www);
-    bmv(m->G, nd, kl, -6 * I, x0w, x0www);
-    band_solve(D, nd, kl, in->piv, x0www);
+    for (int i = 0; i < nd; ++i)
+        x0www[i] = 6 * W * P[2][0][i] - 3 * I * P[2][1][i] - 6 * I * W * P[2][2][i] +
+                   6.0 * P[1][0][i] - 6 * I * P[1][2][i];
+    band_solve(D, nd, kl, in->piv, in->wLc, x0www);
+    band_prods(mats, 3, nd, kl, x0www, P[3]);
     for (int q = 0; q < 4; ++q) {
         const cplx *x = q < 3 ? in->wv + (size_t)q * nd : x0www;
         cplx *row = rows + (size_t)q * nrow;
-        for (int k = 0; k < r; ++k) {
-            cplx s = 0;
-            const double *pm = m->phitm + (size_t)k * nd;
-            for (int j = 0; j < nd; ++j) s += pm[j] * x[j];
-            row[k] = s;
-        }
+        for (int k = 0; k < r; ++k) row[k] = rcdot(m->phitm + (size_t)k * nd, x, nd);
         for (int o = 0; o < in->nod; ++o) row[r + o] = x[in->od[o]];
     }
     /* Q1: with a = W', the moving steady state Re(X0 e^{i th}) leaves the load
      * Re(e^{i th} (-a Q1 - a^2 Phi^T M X0WW)) on the modes (tangential unbalance force and
      * the kinematic terms a (i M X0 + (2 i W M + C + W G) X0_W + Ka X0) + a^2 M X0_WW). */
     cplx *q1 = rows + 4 * (size_t)nrow, *q1w = q1 + r;
-    sweep_load(in, W, 0, x0, x0w, g, q1);
+    sweep_load(in, W, 0, P[0], P[1], g, q1);
     /* the static high-mode response to the sweep load at the output dofs:
      * Rf (i Fu + ...) and Rf M X0_WW (the modes above the cutoff follow it quasi-statically) */
-    hi_rows(in, g, x0ww, rows + hi_off(in));
+    hi_rows(in, g, P[2][0], rows + hi_off(in));
     /* Q1_W = Phi^T (3 i M X0W + G X0W + (2 i W M + C + W G) X0WW + Ka X0W) */
-    sweep_load(in, W, 1, x0w, x0ww, g, q1w);
+    sweep_load(in, W, 1, P[1], P[2], g, q1w);
     /* their speed derivatives, Rf g_W (g_W the Q1_W vector above) and Rf M X0_WWW, for
      * their Hermite interpolation */
-    hi_rows(in, g, x0www, rows + hi_off(in) + 2 * (size_t)in->nod);
+    hi_rows(in, g, P[3][0], rows + hi_off(in) + 2 * (size_t)in->nod);
     /* Q1_WW = Phi^T (5 i M X0WW + 2 G X0WW + (2 i W M + C + W G) X0WWW + Ka X0WW), for the
      * sweep series' tau1_WW */
     cplx *q1ww = in->wRc + 4 * (size_t)r * r + 12 * (size_t)r;
-    sweep_load(in, W, 2, x0ww, x0www, g, q1ww);
+    sweep_load(in, W, 2, P[2], P[3], g, q1ww);
     /* reduced resolvent and its derivative R_W = -R Dr_W R, Dr_W = -2 W I + i (Cr + 2 W Gr) */
     cplx *R = in->wRc + 2 * (size_t)r * r, *RW = R + (size_t)r * r, *T = in->wRc + (size_t)r * r;
     if (reduced_resolvent(in, W, W, R) != RS_OK) return RS_ERROR;
-    /* T = Dr_W R ; RW = -R T */
-    for (int a = 0; a < r; ++a)
-        for (int c = 0; c < r; ++c) {
-            cplx s = 0;
-            for (int b = 0; b < r; ++b) {
-                cplx dw = I * (in->Cr[a * r + b] + 2 * W * in->Gr[a * r + b]);
-                if (a == b) dw -= 2 * W;
-                s += dw * R[b * r + c];
-            }
-            T[a * r + c] = s;
-        }
-    for (int a = 0; a < r; ++a)
-        for (int c = 0; c < r; ++c) {
-            cplx s = 0;
-            for (int b = 0; b < r; ++b) s -= R[a * r + b] * T[b * r + c];
-            RW[a * r + c] = s;
-        }
+    /* T = Dr_W R ; RW = -R T, row by row (axpy over the rows of R and T) */
+    for (int a = 0; a < r; ++a) {
+        cplx *ta = T + (size_t)a * r;
+        for (int c = 0; c < r; ++c) ta[c] = 0;
+        for (int b = 0; b < r; ++b)
+            caxpy(ta, I * (in->Cr[a * r + b] + 2 * W * in->Gr[a * r + b]), R + (size_t)b * r, r);
+        caxpy(ta, -2 * W, R + (size_t)a * r, r);
+    }
+    for (int a = 0; a < r; ++a) {
+        cplx *wa = RW + (size_t)a * r;
+        for (int c = 0; c < r; ++c) wa[c] = 0;
+        for (int b = 0; b < r; ++b) caxpy(wa, -R[(size_t)a * r + b], T + (size_t)b * r, r);
+    }
     sweep_entry(in, W, R, RW, q1, q1w, q1ww, rows + 2 * (size_t)nrow, rows + 3 * (size_t)nrow,
                 rows, rows + series_off(in));
     double *dst = (double *)(q1w + r);
@@ -1719,7 +1835,7 @@ static void apply_resolvent(const rs_instance *in, const double *R, const cplx *
     }
     if (lu) {
         for (int a = 0; a < r; ++a) x[a] = tre[a] + I * tim[a];
-        band_solve(lu, r, r - 1 > 0 ? r - 1 : 1, piv, x);
+        band_solve(lu, r, r - 1 > 0 ? r - 1 : 1, piv, NULL, x);
         for (int a = 0; a < r; ++a) x[r + a] = I * w * x[a] - u[a];
         return;
     }
@@ -1764,13 +1880,13 @@ static int ss_rows(rs_instance *in, int win, double W, double a, double th, doub
 
 /* LU (full: band_lu with kl = r - 1) of the reduced dynamic stiffness
  * Kr - w^2 + i w (Cr + Wg Gr) at frequency w and gyroscopic speed Wg, into Dr (r x r). */
-static int reduced_lu(rs_instance *in, double w, double Wg, cplx *Dr, int *piv) {
+static int reduced_lu(rs_instance *in, double w, double Wg, cplx *Dr, int *piv, cplx *lc) {
     int r = in->m->r;
     for (int a = 0; a < r; ++a)
         for (int b = 0; b < r; ++b)
             Dr[a * r + b] = in->Kr[a * r + b] + I * w * (in->Cr[a * r + b] + Wg * in->Gr[a * r + b]);
     for (int a = 0; a < r; ++a) Dr[a * r + a] -= w * w;
-    if (band_lu(Dr, r, r - 1 > 0 ? r - 1 : 1, piv))
+    if (band_lu(Dr, r, r - 1 > 0 ? r - 1 : 1, piv, lc))
         return fail(in, "speed %.6g rad/s: the reduced dynamic stiffness is singular", w);
     return RS_OK;
 }
@@ -1780,10 +1896,10 @@ static int reduced_lu(rs_instance *in, double w, double Wg, cplx *Dr, int *piv) 
 static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R) {
     int r = in->m->r, kl = r - 1 > 0 ? r - 1 : 1;
     cplx *Dr = in->wRc, *col = in->wx;
-    if (reduced_lu(in, w, Wg, Dr, in->piv) != RS_OK) return RS_ERROR;
+    if (reduced_lu(in, w, Wg, Dr, in->piv, in->rLc) != RS_OK) return RS_ERROR;
     for (int c = 0; c < r; ++c) {
         for (int a = 0; a < r; ++a) col[a] = a == c ? 1.0 : 0.0;
-        band_solve(Dr, r, kl, in->piv, col);
+        band_solve(Dr, r, kl, in->piv, in->rLc, col);
         for (int a = 0; a < r; ++a) R[a * r + c] = col[a];
     }
     return RS_OK;
@@ -1921,6 +2037,8 @@ static int setup(rs_instance *in) {
     in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
     in->sdv = malloc(2 * (size_t)nrow * sizeof(double));
+    in->wbp = malloc((size_t)16 * nd * sizeof(cplx));
+    in->Bwp = malloc((size_t)4 * nd * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
     in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (8 r) */
@@ -1933,6 +2051,9 @@ static int setup(rs_instance *in) {
     }
     in->wq = calloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
     in->KLU = malloc(nn * sizeof(cplx));
+    in->KLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
+    in->wLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
+    in->rLc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
     in->wCt = malloc((size_t)r * r * sizeof(double));
     in->CrT = malloc((size_t)r * r * sizeof(double));
@@ -1983,8 +2104,8 @@ static int setup(rs_instance *in) {
     if (in->Xlev) memset(in->Xlev, -1, ncell);
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
-        !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->wbp || !in->Bwp || !in->Ecur || !in->wsd || !in->wsf ||
+        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -2032,6 +2153,17 @@ static int setup(rs_instance *in) {
         double c = cos(ang), s = sin(ang);
         in->Fu[d0] += me * c - I * (-me * s);
         in->Fu[d0 + 1] += me * s - I * (me * c);
+    }
+    /* the bow's products for build_X: (K_shaft - Kt) Bw, M Bw, Ct Bw, G Bw */
+    in->bow = 0;
+    for (int d = 0; d < nd; ++d) if (in->Bw[d] != 0.0) in->bow = 1;
+    if (in->bow) {
+        cplx *bp[4] = {in->Bwp, in->Bwp + nd, in->Bwp + 2 * (size_t)nd, in->Bwp + 3 * (size_t)nd};
+        const double *bm[4] = {m->Ksh, m->M, in->Ct, m->G}, *bk[1] = {in->Kt};
+        cplx *kt[1] = {in->wv};
+        band_prods(bm, 4, nd, m->kl, in->Bw, bp);
+        band_prods(bk, 1, nd, m->kl, in->Bw, kt);
+        for (int d = 0; d < nd; ++d) bp[0][d] -= in->wv[d];
     }
     /* reduced matrices */
     for (int a = 0; a < r; ++a)
@@ -2096,7 +2228,7 @@ static int setup(rs_instance *in) {
             for (int j = j0; j <= j1; ++j)
                 D[(size_t)i * nd + j] = j - i > kl ? 0 : in->Kt[(size_t)i * nd + j];
         }
-        int sing = band_lu(D, nd, kl, in->piv);
+        int sing = band_lu(D, nd, kl, in->piv, in->KLc);
         memcpy(in->KLU, D, (size_t)nd * nd * sizeof(cplx));
         memcpy(in->Kpiv, in->piv, (size_t)nd * sizeof(int));
         double pmin = INFINITY, pmax = 0;
@@ -2114,7 +2246,7 @@ static int setup(rs_instance *in) {
         for (int f = 0; f < nf; ++f) {
             for (int i = 0; i < nd; ++i) x[i] = 0;
             x[4 * (m->bnode[f / 2] - 1) + (f % 2)] = 1.0;
-            band_solve(D, nd, kl, in->piv, x);
+            band_solve(D, nd, kl, in->piv, NULL, x);
             for (int k = 0; k < r; ++k) {
                 double s = 0;
                 for (int j = 0; j < nd; ++j) s += m->phitm[(size_t)k * nd + j] * creal(x[j]);
@@ -2148,7 +2280,7 @@ static int setup(rs_instance *in) {
             const cplx *src = q == 0 ? in->Fu : kb;
             cplx *rows = in->wq + (size_t)q * nrow, *g = in->wq + 2 * (size_t)nrow + (size_t)q * r;
             memcpy(x, src, (size_t)nd * sizeof(cplx));
-            band_solve(in->wD, nd, kl, in->piv, x);           /* K^-1 x */
+            band_solve(in->wD, nd, kl, in->piv, NULL, x);     /* K^-1 x */
             for (int k = 0; k < r; ++k) {                     /* Phi^T x */
                 cplx s = 0;
                 for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * src[j];
@@ -2330,7 +2462,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             }
             /* the resolvent exactly at the shifted carrier: applied by solves (3 of them)
              * with one LU, not formed */
-            if (reduced_lu(in, wc, Wm, in->wLU, in->wpiv) != RS_OK) goto done;
+            if (reduced_lu(in, wc, Wm, in->wLU, in->wpiv, NULL) != RS_OK) goto done;
             lu = in->wLU;
         } else if (modal_load(in, W0, a, cm) != RS_OK || modal_load(in, Wm, a, c0) != RS_OK ||
                    resolvent(in, Wm, R) != RS_OK || modal_load(in, W1, a, cp) != RS_OK)
