@@ -28,6 +28,7 @@
 #include "rotorstep.h"
 
 #include <complex.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -1461,7 +1462,22 @@ static void hermite_rows(const cplx *A, const cplx *B, size_t d, const double *w
                  *restrict fb = (const double *)B, *restrict dfb = (const double *)(B + d);
     double *restrict o = (double *)out;
     double w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
-    for (int i = 0; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
+    int i = 0;
+#if COL_VEC
+    /* explicit vectors: the blocks are short (2 n = 28 doubles for the default rotor), where
+     * the auto-vectoriser's peeling and epilogues cost more than the loop */
+    vd v0, v1, v2, v3, a, b, c, e;
+    for (int l = 0; l < VW; ++l) { v0[l] = w0; v1[l] = w1; v2[l] = w2; v3[l] = w3; }
+    for (; i + VW <= 2 * n; i += VW) {
+        VLD(a, fa + i);
+        VLD(b, dfa + i);
+        VLD(c, fb + i);
+        VLD(e, dfb + i);
+        a = v0 * a + v1 * b + v2 * c + v3 * e;
+        VST(o + i, a);
+    }
+#endif
+    for (; i < 2 * n; ++i) o[i] = w0 * fa[i] + w1 * dfa[i] + w2 * fb[i] + w3 * dfb[i];
 }
 
 /* hermite_rows for a block with poles of order k at the table poles (block_weights). */
@@ -2829,6 +2845,16 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     } else
         memcpy(slope, slb, (size_t)nin * sizeof(double));
     const double *use = dinputs ? dinputs : slope;
+    /* A ramp given with its derivative: the speed at this step's start is the last step's end
+     * speed (inb, in the state) up to the master's rounding of its samples; take that one, so
+     * that the rows computed at the last step's end serve again (steady, sweep_series).  The
+     * choice depends on the state and the inputs only, so replays from a saved state repeat. */
+    if (dinputs && !pending &&
+        fabs(inputs[0] - inb[0]) <= 4.0 * DBL_EPSILON * fabs(inputs[0]) && inputs[0] != inb[0]) {
+        memcpy(scr, inputs, (size_t)nin * sizeof(double));
+        scr[0] = inb[0];
+        inputs = scr;
+    }
     if (moving) {
         if (!pending) base_hermite(in, inputs, NULL, h, cubp);
         if (advance_base(in, c1, h, inputs, use, cubp, c2, out) != RS_OK) goto done;
