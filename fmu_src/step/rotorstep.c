@@ -968,6 +968,23 @@ static void col_cmv(const double *restrict Ar, const double *restrict Ai, int n,
                     double *restrict yi) {
     int i = 0;
 #if COL_VEC
+    /* two vectors of rows per pass (the last pass overlapping the rows before) */
+    for (; n >= 2 * VW && i < n; i += 2 * VW) {
+        if (i + 2 * VW > n) i = n - 2 * VW;
+        vd sr0 = {0}, si0 = {0}, sr1 = {0}, si1 = {0}, ar0, ai0, ar1, ai1;
+        for (int k = 0; k < n; ++k) {
+            const double *pr = Ar + (size_t)k * n + i, *pi = Ai + (size_t)k * n + i;
+            VLD(ar0, pr); VLD(ar1, pr + VW);
+            VLD(ai0, pi); VLD(ai1, pi + VW);
+            double xrk = xr[k], xik = xi[k];
+            sr0 += ar0 * xrk - ai0 * xik;
+            si0 += ar0 * xik + ai0 * xrk;
+            sr1 += ar1 * xrk - ai1 * xik;
+            si1 += ar1 * xik + ai1 * xrk;
+        }
+        VST(yr + i, sr0); VST(yr + i + VW, sr1);
+        VST(yi + i, si0); VST(yi + i + VW, si1);
+    }
     for (; n >= VW && i < n; i += VW) {
         if (i + VW > n) i = n - VW;
         vd sr = {0}, si = {0}, ar, ai;
@@ -2492,21 +2509,62 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             c0[k] = (bp - bm) / h;                     /* b1 */
             cp[k] = 2.0 * (bp - 2.0 * b0 + bm) / (h * h); /* b2 */
         }
-        for (int k = 0; k < r; ++k) { u[k] = 0; u[r + k] = cp[k]; }
         double *Ct = in->wCt;   /* transposed */
         for (int k = 0; k < r * r; ++k) Ct[k] = in->CrT[k] + Wm * in->GrT[k];
-        apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P2, tmp);
-        for (int k = 0; k < n2; ++k) u[k] = -2.0 * P2[k];
-        for (int k = 0; k < r; ++k) u[r + k] += c0[k];
-        apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P1, tmp);
-        for (int k = 0; k < n2; ++k) u[k] = -P1[k];
-        for (int k = 0; k < r; ++k) u[r + k] += cm[k];
-        apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P0, tmp);
         double sh = 0.5 * h;
-        cplx eb = cos(wc * sh) - I * sin(wc * sh), ef = cos(wc * sh) + I * sin(wc * sh);
-        for (int k = 0; k < n2; ++k) {
-            y[k] -= creal((P0[k] - P1[k] * sh + P2[k] * sh * sh) * eb);
-            ypend[k] = creal((P0[k] + P1[k] * sh + P2[k] * sh * sh) * ef);
+        cplx eb = cos(wc * sh) - I * sin(wc * sh), ef = conj(eb);
+        if (lu) {   /* the window: the resolvent applied by solves (apply_resolvent) */
+            for (int k = 0; k < r; ++k) { u[k] = 0; u[r + k] = cp[k]; }
+            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P2, tmp);
+            for (int k = 0; k < n2; ++k) u[k] = -2.0 * P2[k];
+            for (int k = 0; k < r; ++k) u[r + k] += c0[k];
+            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P1, tmp);
+            for (int k = 0; k < n2; ++k) u[k] = -P1[k];
+            for (int k = 0; k < r; ++k) u[r + k] += cm[k];
+            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P0, tmp);
+            for (int k = 0; k < n2; ++k) {
+                y[k] -= creal((P0[k] - P1[k] * sh + P2[k] * sh * sh) * eb);
+                ypend[k] = creal((P0[k] + P1[k] * sh + P2[k] * sh * sh) * ef);
+            }
+        } else {
+            /* The same particular solution in split real arithmetic (R split by columns, Ct
+             * transposed), its displacement part x0 + x1 s' + x2 s'^2 from
+             *     x2 = R b2,  x1 = R (b1 - 4 i w x2 - 2 Ct x2),
+             *     x0 = R (b0 - 2 i w x1 - 2 x2 - Ct x1),
+             * and its velocity part i w (x0 + x1 s' + x2 s'^2) + x1 + 2 x2 s' (what
+             * apply_resolvent's state form gives for these right-hand sides). */
+            double *q = (double *)u;   /* u, P2, P1, P0 and tmp: 24 r doubles free here */
+            double *tr = q, *ti = q + r, *x2r = q + 2 * r, *x2i = q + 3 * r, *x1r = q + 4 * r,
+                   *x1i = q + 5 * r, *x0r = q + 6 * r, *x0i = q + 7 * r, *cr = q + 8 * r,
+                   *ci = q + 9 * r;
+            const double *Rr = R, *Ri = R + (size_t)r * r;
+            double w = wc;
+            for (int k = 0; k < r; ++k) { tr[k] = creal(cp[k]); ti[k] = cimag(cp[k]); }
+            col_cmv(Rr, Ri, r, tr, ti, x2r, x2i);
+            col_mv_pair(Ct, r, r, r, x2r, x2i, cr, ci);
+            for (int k = 0; k < r; ++k) {
+                tr[k] = creal(c0[k]) + 4.0 * w * x2i[k] - 2.0 * cr[k];
+                ti[k] = cimag(c0[k]) - 4.0 * w * x2r[k] - 2.0 * ci[k];
+            }
+            col_cmv(Rr, Ri, r, tr, ti, x1r, x1i);
+            col_mv_pair(Ct, r, r, r, x1r, x1i, cr, ci);
+            for (int k = 0; k < r; ++k) {
+                tr[k] = creal(cm[k]) + 2.0 * w * x1i[k] - 2.0 * x2r[k] - cr[k];
+                ti[k] = cimag(cm[k]) - 2.0 * w * x1r[k] - 2.0 * x2i[k] - ci[k];
+            }
+            col_cmv(Rr, Ri, r, tr, ti, x0r, x0i);
+            double ebr = creal(eb), ebi = cimag(eb), sh2 = sh * sh;
+            for (int k = 0; k < r; ++k) {
+                /* s' = -sh (the step's start, e^{-i w sh}) and s' = +sh (its end, e^{i w sh}) */
+                double dmr = x0r[k] - x1r[k] * sh + x2r[k] * sh2, dmi = x0i[k] - x1i[k] * sh + x2i[k] * sh2;
+                double dpr = x0r[k] + x1r[k] * sh + x2r[k] * sh2, dpi = x0i[k] + x1i[k] * sh + x2i[k] * sh2;
+                double vmr = -w * dmi + x1r[k] - 2.0 * x2r[k] * sh, vmi = w * dmr + x1i[k] - 2.0 * x2i[k] * sh;
+                double vpr = -w * dpi + x1r[k] + 2.0 * x2r[k] * sh, vpi = w * dpr + x1i[k] + 2.0 * x2i[k] * sh;
+                y[k] -= dmr * ebr - dmi * ebi;
+                y[r + k] -= vmr * ebr - vmi * ebi;
+                ypend[k] = dpr * ebr + dpi * ebi;          /* ef = conj(eb) */
+                ypend[r + k] = vpr * ebr + vpi * ebi;
+            }
         }
     }
     /* propagate with E at the mid-step speed, linear between propagator grid points */
