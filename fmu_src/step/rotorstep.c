@@ -2906,8 +2906,9 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     /* A continuous speed (a ramp given with its derivative, or samples): the speed at this
      * step's start is the last step's end speed up to the master's rounding of its samples;
      * take that one, so that the rows computed at the last step's end serve again (steady,
-     * sweep_series, modal_load).  The choice depends on the state and the inputs only, so
-     * replays from a saved state repeat. */
+     * sweep_series, modal_load).  The speed then follows the state's running sum of the ramp,
+     * never more than 4 eps from the samples (a sample further off is taken as given).  The
+     * choice depends on the state and the inputs only, so replays from a saved state repeat. */
     double w_end = c1[P_W];   /* the last step's end speed, as advanced (or re-done above) */
     if (fabs(inputs[0] - w_end) <= 4.0 * DBL_EPSILON * fabs(inputs[0]) && inputs[0] != w_end) {
         memcpy(scr, inputs, (size_t)nin * sizeof(double));
