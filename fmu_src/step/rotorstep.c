@@ -586,6 +586,12 @@ int rs_get_param(const rs_instance *in, int index, double *value) {
 #endif
 typedef double vd __attribute__((vector_size(8 * VW)));
 typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks */
+/* the mask that swaps the two doubles of each complex number in a vector */
+#if VW == 4
+#define SWAP_PAIRS {1, 0, 3, 2}
+#else
+#define SWAP_PAIRS {1, 0}
+#endif
 #define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
 #define VST(p, v) memcpy((p), &(v), sizeof(vd))
 #define COL_VEC 1
@@ -600,11 +606,7 @@ static inline double norm2(cplx z) { return creal(z) * creal(z) + cimag(z) * cim
 static inline void caxpy(cplx *restrict y, cplx alpha, const cplx *restrict x, int n) {
     int i = 0;
 #if COL_VEC
-#if VW == 4
-    const vlong swap = {1, 0, 3, 2};
-#else
-    const vlong swap = {1, 0};
-#endif
+    const vlong swap = SWAP_PAIRS;
     vd ar, ai, xv, yv;
     for (int t = 0; t < VW; ++t) {
         ar[t] = creal(alpha);
@@ -628,11 +630,7 @@ static inline cplx cdot(const cplx *u, const cplx *x, int n) {
     int j = 0;
     cplx s = 0;
 #if COL_VEC
-#if VW == 4
-    const vlong swap = {1, 0, 3, 2};
-#else
-    const vlong swap = {1, 0};
-#endif
+    const vlong swap = SWAP_PAIRS;
     vd pr = {0}, pi = {0}, uv, xv;
     const double *ud = (const double *)u, *xd = (const double *)x;
     for (; 2 * j + VW <= 2 * n; j += VW / 2) {
@@ -1515,11 +1513,7 @@ static void interp_rows(const cplx *A, const cplx *B, size_t d, const hw_t *h, i
             cre[q][l] = creal(c[q]);
             cim[q][l] = l % 2 ? cimag(c[q]) : -cimag(c[q]);
         }
-#if VW == 4
-    const vlong swap = {1, 0, 3, 2};
-#else
-    const vlong swap = {1, 0};
-#endif
+    const vlong swap = SWAP_PAIRS;
     for (; 2 * i + VW <= 2 * n; i += VW / 2) {
         vd acc = {0}, x;
         for (int q = 0; q < 4; ++q) {
