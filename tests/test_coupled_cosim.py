@@ -35,9 +35,11 @@ import pytest
 from coupled_cosim import run_coupled, system_structure
 from fmu_fixture import ROOT
 from native_support import built_fmu
-from reference_integrator import Pedestal, SpeedProfile, coupled_reference, relative_error
+from reference_integrator import (Pedestal, ReferenceModel, SpeedProfile, coupled_reference,
+                                  relative_error)
 from rotorfe import Excitation, PointUnbalance, RotorSystem, load_model
 
+TWO_PI = 2 * math.pi
 MODEL = ROOT / "tests/models/deepthikumar2013_k5e6.toml"
 MASS, T_END = 50.0, 0.5
 STEPS = (1e-3, 5e-4, 2.5e-4)
@@ -133,3 +135,49 @@ def test_through_the_bending_critical_and_the_step_limit(stiffness, tmp_path):
     assert errors[1e-3] < CRITICAL_1MS
     assert errors[5e-4] < CRITICAL_05MS
     assert errors[2.5e-4] < CRITICAL_025MS
+
+
+def _secant(z):
+    """One-step prediction of a sampled e^{i w t} from its last two samples (the pedestal's
+    force prediction, fmu_src/pedestal/pedestal.c), for z = e^{i w h}."""
+    return 2.0 - 1.0 / z
+
+
+def _hermite_continued(z, theta):
+    """The cubic Hermite through the last two samples of e^{i w t} and its exact rate,
+    continued one step (the rotor's base-motion prediction: displacement and velocity
+    samples), for z = e^{i theta}, theta = w h."""
+    u = 2.0                                    # t = +h on the interval [-h, 0]
+    h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+    h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 / z + h10 * 1j * theta / z + h01 + h11 * 1j * theta
+
+
+def test_why_the_1ms_coupling_stops_near_2_percent():
+    """README "Coupling example": the coupled modes with most of their kinetic energy in the
+    pedestals (eigenvalues of the monolithic model's M and K) sit where a one-step
+    prediction from force samples is off by more than the component itself on the 1e8 N/m
+    pedestals, while the base motion, predicted with its velocity samples, is not; and a
+    force predictor of that kind would amplify components near the Nyquist frequency (where
+    the rotor's journal modes alias) 11-fold, against 3-fold for the secant."""
+    import scipy.linalg
+
+    system, h, found = RotorSystem(load_model(MODEL)), 1e-3, {}
+    for stiffness in (1e6, 1e7, 1e8):
+        model = ReferenceModel(system, pedestals=[Pedestal(MASS, stiffness)] * 2)
+        lam, vec = scipy.linalg.eigh(model.K(0.0), model.M)
+        pd = np.concatenate(model.ped_dofs)
+        share = np.einsum("ij,ik,kj->j", vec[pd], model.M[np.ix_(pd, pd)], vec[pd])
+        i = int(np.argmax(share > 0.5))        # the lowest such mode (ascending order)
+        found[stiffness] = math.sqrt(lam[i]) / TWO_PI
+    assert 20 < found[1e6] < 25 and 65 < found[1e7] < 75 and 215 < found[1e8] < 230
+    errors = {}
+    for stiffness, f in found.items():
+        theta = TWO_PI * f * h
+        z = np.exp(1j * theta)
+        errors[stiffness] = (abs(_secant(z) - z), abs(_hermite_continued(z, theta) - z))
+    assert errors[1e6][0] < 0.03 and errors[1e7][0] < 0.25     # 0.019, 0.19
+    assert errors[1e8][0] > 1.5                                  # 1.65: no prediction left
+    assert errors[1e8][1] < 0.6 and errors[1e6][1] < 1e-4        # 0.58, 6e-5
+    z = np.exp(1j * math.pi)                                     # the Nyquist frequency
+    assert abs(_hermite_continued(z, math.pi)) > 3.5 * abs(_secant(z))   # 10.96 against 3
