@@ -443,8 +443,8 @@ struct rs_instance {
     double *wsd, *wsf;            /* advance() scratch */
     double *wstep, *wsub, *wbase; /* rs_step's, advance_sub's and advance_base's scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
-    cplx *KLc, *wLc, *rLc;        /* packed multipliers (band_lu) of KLU, wD (build_X) and the
-                                     reduced LU of reduced_resolvent */
+    cplx *KLc, *wLc, *rLc, *wLUc; /* packed multipliers (band_lu) of KLU, wD (build_X), the
+                                     reduced LU of reduced_resolvent and wLU (the window) */
     int *Kpiv;
     double *wCt;                  /* (Cr + W Gr)^T at the step's mid speed */
     double *CrT, *GrT;            /* Cr, Gr transposed (r x r) */
@@ -513,7 +513,7 @@ static void free_derived(rs_instance *in) {
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
     free(in->wq); in->wq = NULL;
-    free(in->KLU); in->KLU = NULL; free(in->KLc); free(in->wLc); free(in->rLc); in->KLc = in->wLc = in->rLc = NULL; free(in->Kpiv); in->Kpiv = NULL;
+    free(in->KLU); in->KLU = NULL; free(in->KLc); free(in->wLc); free(in->rLc); free(in->wLUc); in->KLc = in->wLc = in->rLc = in->wLUc = NULL; free(in->Kpiv); in->Kpiv = NULL;
     free(in->wCt); in->wCt = NULL; free(in->CrT); free(in->GrT); free(in->wRs);
     in->CrT = in->GrT = in->wRs = NULL;
     free(in->wLU); in->wLU = NULL; free(in->wpiv); in->wpiv = NULL; free(in->wx); free(in->wy); free(in->piv);
@@ -576,7 +576,7 @@ int rs_get_param(const rs_instance *in, int index, double *value) {
 }
 
 /* ------------------------------------------------------------------ linear algebra */
-/* GNU C vectors for the products below (col_mv and friends, matmul, bmv): VW doubles, 4 with
+/* GNU C vectors for the products below (col_mv and friends, matmul, band_prods): VW doubles, 4 with
  * AVX (the AVX2 copy), 2 with SSE2; elsewhere plain loops. */
 #if defined(__GNUC__)
 #if defined(__AVX__)
@@ -675,8 +675,8 @@ static inline cplx rcdot(const double *a, const cplx *x, int n) {
 
 /* Band LU with partial pivoting of a dense-stored n x n complex matrix with half bandwidth
  * kl (LINPACK style: row interchanges applied step by step; U gets 2 kl super-diagonals).
- * lc (n kl, or NULL): step k's multipliers again, packed at lc[k kl ..] (zero past the
- * matrix), so that band_solve's elimination reads them contiguously. */
+ * lc (n kl): step k's multipliers again, packed at lc[k kl ..] (zero past the matrix), so
+ * that band_solve's elimination reads them contiguously. */
 static int band_lu(cplx *a, int n, int kl, int *piv, cplx *lc) {
     for (int k = 0; k < n; ++k) {
         int last = k + kl < n - 1 ? k + kl : n - 1;
@@ -703,23 +703,19 @@ static int band_lu(cplx *a, int n, int kl, int *piv, cplx *lc) {
             if (l != 0.0)
                 for (int j = k + 1; j <= cend; ++j) a[(size_t)i * n + j] -= l * a[(size_t)k * n + j];
         }
-        if (lc)
-            for (int t = 0; t < kl; ++t)
-                lc[(size_t)k * kl + t] = k + 1 + t <= last ? a[(size_t)(k + 1 + t) * n + k] : 0.0;
+        for (int t = 0; t < kl; ++t)
+            lc[(size_t)k * kl + t] = k + 1 + t <= last ? a[(size_t)(k + 1 + t) * n + k] : 0.0;
     }
     return 0;
 }
 
-/* b = A^-1 b from band_lu's factors (lc its packed multipliers, or NULL). */
+/* b = A^-1 b from band_lu's factors (lc its packed multipliers). */
 static void band_solve(const cplx *a, int n, int kl, const int *piv, const cplx *lc, cplx *b) {
     for (int k = 0; k < n; ++k) {
         int p = piv[k];
         if (p != k) { cplx t = b[k]; b[k] = b[p]; b[p] = t; }
         int last = k + kl < n - 1 ? k + kl : n - 1;
-        if (lc)
-            caxpy(b + k + 1, -b[k], lc + (size_t)k * kl, last - k);
-        else
-            for (int i = k + 1; i <= last; ++i) b[i] -= a[(size_t)i * n + k] * b[k];
+        caxpy(b + k + 1, -b[k], lc + (size_t)k * kl, last - k);
     }
     for (int k = n - 1; k >= 0; --k) {
         int cend = k + 2 * kl < n - 1 ? k + 2 * kl : n - 1;
@@ -757,44 +753,9 @@ static void refine(const double *Kt, const double *Mm, const double *Ct, const d
     for (int i = 0; i < n; ++i) x[i] += r[i];
 }
 
-/* y += alpha * A x for a banded real matrix (dense storage), complex x, y. */
-static void bmv(const double *A, int n, int kl, cplx alpha, const cplx *x, cplx *y) {
-    for (int i = 0; i < n; ++i) {
-        int j0 = i - kl > 0 ? i - kl : 0, j1 = i + kl < n - 1 ? i + kl : n - 1;
-        const double *restrict a = A + (size_t)i * n;
-        const double *restrict xd = (const double *)x;
-        cplx s;
-#if COL_VEC
-        /* the real and imaginary parts together: VW / 2 complex entries of x per vector
-         * (two partial sums with AVX, one with SSE2) */
-        vd acc = {0}, xv;
-        int j = j0;
-#if VW == 4
-        for (; j + 1 <= j1; j += 2) {
-            vd av = {a[j], a[j], a[j + 1], a[j + 1]};
-            VLD(xv, xd + 2 * j);
-            acc += av * xv;
-        }
-        s = (acc[0] + acc[2]) + I * (acc[1] + acc[3]);
-#else
-        for (; j <= j1; ++j) {
-            VLD(xv, xd + 2 * j);
-            acc += a[j] * xv;
-        }
-        s = acc[0] + I * acc[1];
-#endif
-        for (; j <= j1; ++j) s += a[j] * x[j];
-#else
-        s = 0;
-        for (int j = j0; j <= j1; ++j) s += a[j] * x[j];
-#endif
-        y[i] += alpha * s;
-    }
-}
-
 /* p[q] = A[q] x for nq <= 4 banded real matrices (dense storage, half bandwidth kl) and a
  * complex x, in one pass over the band: each x loaded once for all the matrices (build_X
- * needs M, Ct, G and Ka times each of X0 and its three speed derivatives). */
+ * needs M, Ct, G and Ka times each of X0 and its three speed derivatives; setup a few). */
 static void band_prods(const double *const *A, int nq, int n, int kl, const cplx *x,
                        cplx *const *p) {
     const double *xd = (const double *)x;
@@ -1838,17 +1799,15 @@ static void to_split(const cplx *A, int r, double *out) {
 }
 
 /* x = (i w - A)^-1 u for A = [[0, I], [-Kr, -Ct]] (Ct = Cr + W Gr), via the reduced dynamic
- * stiffness: x1 = R (u2 + (i w + Ct) u1), x2 = i w x1 - u1.  u, x: 2r complex; R split
- * (to_split), or, when lu is given, R applied by solving with the LU of reduced_lu (lu, piv;
- * R unused); CtT = Ct transposed; tmp: 8 r doubles. */
-static void apply_resolvent(const rs_instance *in, const double *R, const cplx *lu,
+ * stiffness: x1 = R (u2 + (i w + Ct) u1), x2 = i w x1 - u1, R applied by solving with the LU
+ * of reduced_lu (lu, lc, piv).  u, x: 2r complex; CtT = Ct transposed; tmp: 6 r doubles.
+ * The window's solved steps (advance); the others form R in split real arithmetic there. */
+static void apply_resolvent(const rs_instance *in, const cplx *lu, const cplx *lc,
                             const int *piv, double w, const double *CtT, const cplx *u, cplx *x,
                             double *tmp) {
     int r = in->m->r;
-    size_t rr = (size_t)r * r;
-    double *restrict tre = tmp, *restrict tim = tmp + r, *restrict xre = tmp + 2 * r,
-           *restrict xim = tmp + 3 * r, *restrict ur = tmp + 4 * r, *restrict ui = tmp + 5 * r,
-           *restrict cr = tmp + 6 * r, *restrict ci = tmp + 7 * r;
+    double *restrict tre = tmp, *restrict tim = tmp + r, *restrict ur = tmp + 2 * r,
+           *restrict ui = tmp + 3 * r, *restrict cr = tmp + 4 * r, *restrict ci = tmp + 5 * r;
     int u1zero = 1;
     for (int a = 0; a < r && u1zero; ++a) if (u[a] != 0.0) u1zero = 0;
     for (int a = 0; a < r; ++a) {
@@ -1860,21 +1819,11 @@ static void apply_resolvent(const rs_instance *in, const double *R, const cplx *
         col_mv_pair(CtT, r, r, r, ur, ui, cr, ci);
         for (int a = 0; a < r; ++a) { tre[a] += cr[a]; tim[a] += ci[a]; }
     }
-    if (lu) {
-        for (int a = 0; a < r; ++a) x[a] = tre[a] + I * tim[a];
-        band_solve(lu, r, r - 1 > 0 ? r - 1 : 1, piv, NULL, x);
-        for (int a = 0; a < r; ++a) x[r + a] = I * w * x[a] - u[a];
-        return;
-    }
-    col_cmv(R, R + rr, r, tre, tim, xre, xim);   /* split: columns of Re R, Im R */
-    for (int a = 0; a < r; ++a) {
-        x[a] = xre[a] + I * xim[a];
-        x[r + a] = I * w * x[a] - u[a];
-    }
+    for (int a = 0; a < r; ++a) x[a] = tre[a] + I * tim[a];
+    band_solve(lu, r, r - 1 > 0 ? r - 1 : 1, piv, lc, x);
+    for (int a = 0; a < r; ++a) x[r + a] = I * w * x[a] - u[a];
 }
 
-/* Window of an unresolved (nearly undamped) critical speed: the speeds of the step
- * [lo, hi] come within 20 table spacings of +-window_speed. */
 static int in_window(const rs_instance *in, double lo, double hi) {
     const rs_model *m = in->m;
     double d = WINDOW_SPACINGS * m->dW;
@@ -2068,7 +2017,7 @@ static int setup(rs_instance *in) {
     in->Bwp = malloc((size_t)4 * nd * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
     in->wsf = malloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
-    in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (8 r) */
+    in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (6 r doubles) */
     {
         size_t blk = P_HDR + (size_t)n2, nin = (size_t)in->lay.n_in;
         in->wstep = malloc((2 * blk + 2 * nin + (size_t)in->lay.n_out + 16 * (size_t)nb) *
@@ -2081,6 +2030,7 @@ static int setup(rs_instance *in) {
     in->KLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
     in->wLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
     in->rLc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
+    in->wLUc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
     in->wCt = malloc((size_t)r * r * sizeof(double));
     in->CrT = malloc((size_t)r * r * sizeof(double));
@@ -2132,7 +2082,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->wbp || !in->Bwp || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->wLUc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -2273,7 +2223,7 @@ static int setup(rs_instance *in) {
         for (int f = 0; f < nf; ++f) {
             for (int i = 0; i < nd; ++i) x[i] = 0;
             x[4 * (m->bnode[f / 2] - 1) + (f % 2)] = 1.0;
-            band_solve(D, nd, kl, in->piv, NULL, x);
+            band_solve(D, nd, kl, in->piv, in->KLc, x);
             for (int k = 0; k < r; ++k) {
                 double s = 0;
                 for (int j = 0; j < nd; ++j) s += m->phitm[(size_t)k * nd + j] * creal(x[j]);
@@ -2281,19 +2231,17 @@ static int setup(rs_instance *in) {
             }
             for (int o = 0; o < in->nod; ++o) in->Srow[(size_t)(r + o) * nf + f] = creal(x[in->od[o]]);
             /* Phi^T C S, Phi^T G S */
-            for (int i = 0; i < nd; ++i) y[i] = 0;
-            bmv(in->Ct, nd, kl, 1.0, x, y);
+            const double *cg[2] = {in->Ct, m->G};
+            cplx *cgx[2] = {y, y + nd};
+            band_prods(cg, 2, nd, kl, x, cgx);
             for (int k = 0; k < r; ++k) {
-                double s = 0;
-                for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * creal(y[j]);
-                in->PCS[(size_t)k * nf + f] = s;
-            }
-            for (int i = 0; i < nd; ++i) y[i] = 0;
-            bmv(m->G, nd, kl, 1.0, x, y);
-            for (int k = 0; k < r; ++k) {
-                double s = 0;
-                for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * creal(y[j]);
-                in->PGS[(size_t)k * nf + f] = s;
+                double sc = 0, sg = 0;
+                for (int j = 0; j < nd; ++j) {
+                    sc += m->phi[(size_t)j * r + k] * creal(y[j]);
+                    sg += m->phi[(size_t)j * r + k] * creal(y[nd + j]);
+                }
+                in->PCS[(size_t)k * nf + f] = sc;
+                in->PGS[(size_t)k * nf + f] = sg;
             }
         }
     }
@@ -2301,13 +2249,13 @@ static int setup(rs_instance *in) {
     {
         cplx *x = in->wv, *y = in->wv + nd, *kb = in->wv + 2 * nd;
         int kl = m->kl;
-        for (int i = 0; i < nd; ++i) kb[i] = 0;
-        bmv(m->Ksh, nd, kl, 1.0, in->Bw, kb);
+        const double *ksh[1] = {m->Ksh};
+        band_prods(ksh, 1, nd, kl, in->Bw, &kb);
         for (int q = 0; q < 2; ++q) {
             const cplx *src = q == 0 ? in->Fu : kb;
             cplx *rows = in->wq + (size_t)q * nrow, *g = in->wq + 2 * (size_t)nrow + (size_t)q * r;
             memcpy(x, src, (size_t)nd * sizeof(cplx));
-            band_solve(in->wD, nd, kl, in->piv, NULL, x);     /* K^-1 x */
+            band_solve(in->wD, nd, kl, in->piv, in->KLc, x);  /* K^-1 x */
             for (int k = 0; k < r; ++k) {                     /* Phi^T x */
                 cplx s = 0;
                 for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * src[j];
@@ -2489,7 +2437,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             }
             /* the resolvent exactly at the shifted carrier: applied by solves (3 of them)
              * with one LU, not formed */
-            if (reduced_lu(in, wc, Wm, in->wLU, in->wpiv, NULL) != RS_OK) goto done;
+            if (reduced_lu(in, wc, Wm, in->wLU, in->wpiv, in->wLUc) != RS_OK) goto done;
             lu = in->wLU;
         } else if (modal_load(in, W0, a, cm) != RS_OK || modal_load(in, Wm, a, c0) != RS_OK ||
                    resolvent(in, Wm, R) != RS_OK || modal_load(in, W1, a, cp) != RS_OK)
@@ -2509,13 +2457,13 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         cplx eb = cos(wc * sh) - I * sin(wc * sh), ef = conj(eb);
         if (lu) {   /* the window: the resolvent applied by solves (apply_resolvent) */
             for (int k = 0; k < r; ++k) { u[k] = 0; u[r + k] = cp[k]; }
-            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P2, tmp);
+            apply_resolvent(in, lu, in->wLUc, in->wpiv, wc, Ct, u, P2, tmp);
             for (int k = 0; k < n2; ++k) u[k] = -2.0 * P2[k];
             for (int k = 0; k < r; ++k) u[r + k] += c0[k];
-            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P1, tmp);
+            apply_resolvent(in, lu, in->wLUc, in->wpiv, wc, Ct, u, P1, tmp);
             for (int k = 0; k < n2; ++k) u[k] = -P1[k];
             for (int k = 0; k < r; ++k) u[r + k] += cm[k];
-            apply_resolvent(in, R, lu, in->wpiv, wc, Ct, u, P0, tmp);
+            apply_resolvent(in, lu, in->wLUc, in->wpiv, wc, Ct, u, P0, tmp);
             for (int k = 0; k < n2; ++k) {
                 y[k] -= creal((P0[k] - P1[k] * sh + P2[k] * sh * sh) * eb);
                 ypend[k] = creal((P0[k] + P1[k] * sh + P2[k] * sh * sh) * ef);
