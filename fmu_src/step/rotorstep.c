@@ -832,45 +832,95 @@ static void lu_real_solve(const double *a, int n, const int *piv, double *b, int
 
 /* Products with matrices stored by columns (column k at A + k lda, rows 0 .. n-1), as the
  * step keeps its propagators, output rows and reduced resolvent.  With GNU C the rows go in
- * blocks of two vectors (4 rows with SSE2, 8 with AVX; then one vector) whose sums stay in
- * registers over all the columns (a plain column loop loads and stores the whole result
- * once per column); the last rows as one vector overlapping the rows before (which get the
- * same sums again), row by row only when n is below a vector.  Each row's sum runs over the
- * columns in order. */
+ * blocks of up to 8 vectors (col_mv; 4 for col_mv_pair, which keeps two sums per vector)
+ * whose sums stay in registers over all the columns, so that a propagator's 28 rows (7 AVX
+ * vectors) take one pass over the columns instead of four (a plain column loop loads and
+ * stores the whole result once per column); the last rows as one vector overlapping the
+ * rows before (which get the same sums again), row by row only when n is below a vector.
+ * Each row's sum runs over the columns in order, in the same expression whatever the
+ * block. */
+#if COL_VEC
+#define COL_MAX_NV 8
+/* y[i .. i + NV VW) of A x + B z (B NULL: A x); NV a constant after inlining, so that the
+ * sums are registers. */
+static inline __attribute__((always_inline)) void
+col_mv_nv(const double *restrict A, const double *restrict B, int lda, int m,
+          const double *restrict x, const double *restrict z, double *restrict y, int i,
+          const int NV) {
+    vd s[COL_MAX_NV], t[COL_MAX_NV];
+    for (int v = 0; v < NV; ++v) s[v] = t[v] = (vd){0};
+    if (B) {
+        for (int k = 0; k < m; ++k) {
+            const double *a = A + (size_t)k * lda + i, *b = B + (size_t)k * lda + i;
+            double xk = x[k], zk = z[k];
+            for (int v = 0; v < NV; ++v) {
+                vd av, bv;
+                VLD(av, a + v * VW);
+                VLD(bv, b + v * VW);
+                s[v] += av * xk;
+                t[v] += bv * zk;
+            }
+        }
+        for (int v = 0; v < NV; ++v) s[v] += t[v];
+    } else
+        for (int k = 0; k < m; ++k) {
+            const double *a = A + (size_t)k * lda + i;
+            double xk = x[k];
+            for (int v = 0; v < NV; ++v) {
+                vd av;
+                VLD(av, a + v * VW);
+                s[v] += av * xk;
+            }
+        }
+    for (int v = 0; v < NV; ++v) VST(y + i + v * VW, s[v]);
+}
+
+/* y[i .. i + NV VW) of A x and w[...] of A z (one matrix, two vectors). */
+static inline __attribute__((always_inline)) void
+col_mv_pair_nv(const double *restrict A, int lda, int m, const double *restrict x,
+               const double *restrict z, double *restrict y, double *restrict w, int i,
+               const int NV) {
+    vd sy[COL_MAX_NV / 2], sw[COL_MAX_NV / 2];
+    for (int v = 0; v < NV; ++v) sy[v] = sw[v] = (vd){0};
+    for (int k = 0; k < m; ++k) {
+        const double *a = A + (size_t)k * lda + i;
+        double xk = x[k], zk = z[k];
+        for (int v = 0; v < NV; ++v) {
+            vd av;
+            VLD(av, a + v * VW);
+            sy[v] += av * xk;
+            sw[v] += av * zk;
+        }
+    }
+    for (int v = 0; v < NV; ++v) {
+        VST(y + i + v * VW, sy[v]);
+        VST(w + i + v * VW, sw[v]);
+    }
+}
+#endif
 
 /* y = A x + B z over m columns (B NULL: y = A x). */
 static void col_mv(const double *restrict A, const double *restrict B, int lda, int n, int m,
                    const double *restrict x, const double *restrict z, double *restrict y) {
     int i = 0;
 #if COL_VEC
-    for (; i + 2 * VW <= n; i += 2 * VW) {
-        vd s0 = {0}, s1 = {0}, a0, a1, b0, b1;
-        if (B)
-            for (int k = 0; k < m; ++k) {
-                const double *a = A + (size_t)k * lda + i, *b = B + (size_t)k * lda + i;
-                VLD(a0, a); VLD(a1, a + VW); VLD(b0, b); VLD(b1, b + VW);
-                s0 += a0 * x[k] + b0 * z[k];
-                s1 += a1 * x[k] + b1 * z[k];
-            }
-        else
-            for (int k = 0; k < m; ++k) {
-                const double *a = A + (size_t)k * lda + i;
-                VLD(a0, a); VLD(a1, a + VW);
-                s0 += a0 * x[k];
-                s1 += a1 * x[k];
-            }
-        VST(y + i, s0);
-        VST(y + i + VW, s1);
-    }
-    for (; n >= VW && i < n; i += VW) {
-        if (i + VW > n) i = n - VW;   /* the last rows: overlap (same sums again) */
-        vd s0 = {0}, a0, b0;
-        for (int k = 0; k < m; ++k) {
-            VLD(a0, A + (size_t)k * lda + i);
-            s0 += a0 * x[k];
-            if (B) { VLD(b0, B + (size_t)k * lda + i); s0 += b0 * z[k]; }
+    while (n - i >= VW) {
+        int nv = (n - i) / VW;
+        switch (nv > COL_MAX_NV ? COL_MAX_NV : nv) {
+        case 1: col_mv_nv(A, B, lda, m, x, z, y, i, 1); break;
+        case 2: col_mv_nv(A, B, lda, m, x, z, y, i, 2); break;
+        case 3: col_mv_nv(A, B, lda, m, x, z, y, i, 3); break;
+        case 4: col_mv_nv(A, B, lda, m, x, z, y, i, 4); break;
+        case 5: col_mv_nv(A, B, lda, m, x, z, y, i, 5); break;
+        case 6: col_mv_nv(A, B, lda, m, x, z, y, i, 6); break;
+        case 7: col_mv_nv(A, B, lda, m, x, z, y, i, 7); break;
+        default: col_mv_nv(A, B, lda, m, x, z, y, i, 8); break;
         }
-        VST(y + i, s0);
+        i += (nv > COL_MAX_NV ? COL_MAX_NV : nv) * VW;
+    }
+    if (i < n && n >= VW) {   /* the last rows: overlap (same sums again) */
+        col_mv_nv(A, B, lda, m, x, z, y, n - VW, 1);
+        i = n;
     }
 #endif
     for (; i < n; ++i) {
@@ -888,26 +938,19 @@ static void col_mv_pair(const double *restrict A, int lda, int n, int m, const d
                         const double *restrict z, double *restrict y, double *restrict w) {
     int i = 0;
 #if COL_VEC
-    for (; i + 2 * VW <= n; i += 2 * VW) {
-        vd y0 = {0}, y1 = {0}, w0 = {0}, w1 = {0}, a0, a1;
-        for (int k = 0; k < m; ++k) {
-            const double *a = A + (size_t)k * lda + i;
-            VLD(a0, a); VLD(a1, a + VW);
-            y0 += a0 * x[k]; y1 += a1 * x[k];
-            w0 += a0 * z[k]; w1 += a1 * z[k];
+    while (n - i >= VW) {
+        int nv = (n - i) / VW, t = nv > COL_MAX_NV / 2 ? COL_MAX_NV / 2 : nv;
+        switch (t) {
+        case 1: col_mv_pair_nv(A, lda, m, x, z, y, w, i, 1); break;
+        case 2: col_mv_pair_nv(A, lda, m, x, z, y, w, i, 2); break;
+        case 3: col_mv_pair_nv(A, lda, m, x, z, y, w, i, 3); break;
+        default: col_mv_pair_nv(A, lda, m, x, z, y, w, i, 4); break;
         }
-        VST(y + i, y0); VST(y + i + VW, y1);
-        VST(w + i, w0); VST(w + i + VW, w1);
+        i += t * VW;
     }
-    for (; n >= VW && i < n; i += VW) {
-        if (i + VW > n) i = n - VW;
-        vd y0 = {0}, w0 = {0}, a0;
-        for (int k = 0; k < m; ++k) {
-            VLD(a0, A + (size_t)k * lda + i);
-            y0 += a0 * x[k];
-            w0 += a0 * z[k];
-        }
-        VST(y + i, y0); VST(w + i, w0);
+    if (i < n && n >= VW) {
+        col_mv_pair_nv(A, lda, m, x, z, y, w, n - VW, 1);
+        i = n;
     }
 #endif
     for (; i < n; ++i) {
@@ -930,29 +973,34 @@ static void col_cmv(const double *restrict Ar, const double *restrict Ai, int n,
     /* two vectors of rows per pass (the last pass overlapping the rows before) */
     for (; n >= 2 * VW && i < n; i += 2 * VW) {
         if (i + 2 * VW > n) i = n - 2 * VW;
+        /* the Ar and Ai terms in sums of their own (chains of n FMAs, not 2 n), added last */
         vd sr0 = {0}, si0 = {0}, sr1 = {0}, si1 = {0}, ar0, ai0, ar1, ai1;
+        vd tr0 = {0}, ti0 = {0}, tr1 = {0}, ti1 = {0};
         for (int k = 0; k < n; ++k) {
             const double *pr = Ar + (size_t)k * n + i, *pi = Ai + (size_t)k * n + i;
             VLD(ar0, pr); VLD(ar1, pr + VW);
             VLD(ai0, pi); VLD(ai1, pi + VW);
             double xrk = xr[k], xik = xi[k];
-            sr0 += ar0 * xrk - ai0 * xik;
-            si0 += ar0 * xik + ai0 * xrk;
-            sr1 += ar1 * xrk - ai1 * xik;
-            si1 += ar1 * xik + ai1 * xrk;
+            sr0 += ar0 * xrk; tr0 += ai0 * xik;
+            si0 += ar0 * xik; ti0 += ai0 * xrk;
+            sr1 += ar1 * xrk; tr1 += ai1 * xik;
+            si1 += ar1 * xik; ti1 += ai1 * xrk;
         }
+        sr0 -= tr0; si0 += ti0; sr1 -= tr1; si1 += ti1;
         VST(yr + i, sr0); VST(yr + i + VW, sr1);
         VST(yi + i, si0); VST(yi + i + VW, si1);
     }
     for (; n >= VW && i < n; i += VW) {
         if (i + VW > n) i = n - VW;
-        vd sr = {0}, si = {0}, ar, ai;
+        vd sr = {0}, si = {0}, tr = {0}, ti = {0}, ar, ai;
         for (int k = 0; k < n; ++k) {
             VLD(ar, Ar + (size_t)k * n + i);
             VLD(ai, Ai + (size_t)k * n + i);
-            sr += ar * xr[k] - ai * xi[k];
-            si += ar * xi[k] + ai * xr[k];
+            sr += ar * xr[k]; tr += ai * xi[k];
+            si += ar * xi[k]; ti += ai * xr[k];
         }
+        sr -= tr;
+        si += ti;
         VST(yr + i, sr);
         VST(yi + i, si);
     }
@@ -1670,6 +1718,41 @@ static cplx expi(rs_instance *in, double th) {
     return in->ethv[s];
 }
 
+/* d = Re(x e), v = Re(x f + y g) over n complex rows (steady's rows: x = X0, y = X0_W); with
+ * GNU C, VW rows at a time: the products' real parts are the even minus the odd lanes of
+ * x (Re e, -Im e, ...) sums. */
+static void re_rows(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, int n, double *d,
+                    double *v) {
+    int k = 0;
+#if COL_VEC
+#if VW == 4
+    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
+    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)},
+             cf = {creal(f), -cimag(f), creal(f), -cimag(f)},
+             cg = {creal(g), -cimag(g), creal(g), -cimag(g)};
+#else
+    const vlong ev = {0, 2}, od = {1, 3};
+    const vd ce = {creal(e), -cimag(e)}, cf = {creal(f), -cimag(f)}, cg = {creal(g), -cimag(g)};
+#endif
+    const double *xd = (const double *)x, *yd = (const double *)y;
+    for (; k + VW <= n; k += VW) {   /* VW rows: two vectors of each array */
+        vd x0, x1, y0, y1;
+        VLD(x0, xd + 2 * k); VLD(x1, xd + 2 * k + VW);
+        VLD(y0, yd + 2 * k); VLD(y1, yd + 2 * k + VW);
+        vd p0 = x0 * ce, p1 = x1 * ce;
+        vd q0 = x0 * cf + y0 * cg, q1 = x1 * cf + y1 * cg;
+        vd dv = __builtin_shuffle(p0, p1, ev) + __builtin_shuffle(p0, p1, od);
+        vd vv = __builtin_shuffle(q0, q1, ev) + __builtin_shuffle(q0, q1, od);
+        VST(d + k, dv);
+        VST(v + k, vv);
+    }
+#endif
+    for (; k < n; ++k) {
+        d[k] = creal(x[k] * e);
+        v[k] = creal(x[k] * f + y[k] * g);
+    }
+}
+
 /* Steady-state rows at (W, a, th): disp d[nrow] = Re(X0 e^{i th}),
  * vel v[nrow] = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives. */
 static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
@@ -1696,10 +1779,7 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
         in->cW = W;
     }
     cplx e = expi(in, th), iwe = I * W * e, ae = a * e;
-    for (int k = 0; k < nrow; ++k) {
-        d[k] = creal(X0c[k] * e);
-        v[k] = creal(X0c[k] * iwe + X0Wc[k] * ae);
-    }
+    re_rows(X0c, X0Wc, e, iwe, ae, nrow, d, v);
     if (a != 0.0) {   /* static high-mode response to the sweep load, output rows */
         for (int k = 0; k < nod; ++k) {
             cplx q = -a * G1c[k] - a * a * G2c[k];
