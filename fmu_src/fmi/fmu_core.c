@@ -328,6 +328,22 @@ int fc_get(fmu_core *c, const char *call, char type, const unsigned *vr, size_t 
         return FC_ERROR;
     }
     const double *out = NULL;
+    if (c->stepping && type == 'R') {
+        /* the usual call, a master reading Real outputs after a step: one pass, and the
+         * general path below (with its messages) for anything else */
+        size_t i = 0;
+        const fmu_var *vars = fmu_vars;
+        const unsigned nv = (unsigned)fmu_n_vars;
+        out = model_outputs(c->m);
+        for (; i < n; i++) {
+            unsigned r = vr[i];
+            if (r >= nv) break;
+            const fmu_var *v = vars + r;
+            if (v->vr != r || v->kind != 'o' || v->type != 'R') break;
+            values[i] = out[v->index];
+        }
+        if (i == n) return FC_OK;
+    }
     for (size_t i = 0; i < n; i++) {
         const fmu_var *v = fc_var(c, vr[i], call);
         if (!v) return FC_ERROR;

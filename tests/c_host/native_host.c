@@ -68,14 +68,15 @@ static double now_s(void) {
 
 static void *lib;
 /* FMI functions by name, each looked up in the library once (as hosts resolve them at load;
- * a dlsym per call cost ~2k instructions per step of the benchmark's run-up). */
-static struct { const char *name; void *p; } syms[64];
-static int n_syms;
+ * a dlsym per call cost ~2k instructions per step of the benchmark's run-up), then found
+ * again by the address of the name's literal (open addressing: a scan of the names cost
+ * ~50 instructions per call). */
+#define NSYM 128
+static struct { const char *name; void *p; } syms[NSYM];
 static void *sym(const char *name) {
-    for (int i = 0; i < n_syms; i++)
-        if (syms[i].name == name) return syms[i].p;
-    for (int i = 0; i < n_syms; i++)
-        if (strcmp(syms[i].name, name) == 0) return syms[i].p;
+    size_t k = ((size_t)name >> 3) % NSYM;
+    while (syms[k].name && syms[k].name != name) k = (k + 1) % NSYM;
+    if (syms[k].name) return syms[k].p;
 #if defined(_WIN32)
     void *p = (void *)GetProcAddress((HMODULE)lib, name);
 #else
@@ -85,15 +86,13 @@ static void *sym(const char *name) {
         fprintf(stderr, "missing %s\n", name);
         exit(2);
     }
-    if (n_syms < 64) {
-        syms[n_syms].name = name;
-        syms[n_syms++].p = p;
-    }
+    syms[k].name = name;     /* 39 names used: the table never fills */
+    syms[k].p = p;
     return p;
 }
 
 static int load(const char *path) {
-    n_syms = 0;
+    memset(syms, 0, sizeof syms);
 #if defined(_WIN32)
     int nw = MultiByteToWideChar(CP_UTF8, 0, path, -1, NULL, 0);
     wchar_t *w = malloc((size_t)nw * sizeof *w);
