@@ -837,8 +837,9 @@ static void lu_real_solve(const double *a, int n, const int *piv, double *b, int
  * vectors) take one pass over the columns instead of four (a plain column loop loads and
  * stores the whole result once per column); the last rows as one vector overlapping the
  * rows before (which get the same sums again), row by row only when n is below a vector.
- * Each row's sum runs over the columns in order, in the same expression whatever the
- * block. */
+ * Each row's sum runs over the columns in order, in the same expression whatever the block;
+ * in col_mv with B the A and B terms go to sums of their own, added last, so that each
+ * dependent chain of FMAs is m long, not 2 m. */
 #if COL_VEC
 #define COL_MAX_NV 8
 /* y[i .. i + NV VW) of A x + B z (B NULL: A x); NV a constant after inlining, so that the
