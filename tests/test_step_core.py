@@ -557,3 +557,35 @@ def test_sources_are_strict_c99(tmp_path):
                               "-O2", "-c", str(HERE / src), "-o", str(tmp_path / "rs.o")],
                              capture_output=True, text=True)
         assert res.returncode == 0, (src, res.stderr)
+
+
+def test_linear_propagator_interpolation_errs_alike_at_every_speed(system):
+    """README ("Tried and not kept", third session of 2026-12-22): the step interpolates the
+    propagator e^{A(W) h} linearly between grid speeds ``propagator_speed_step`` apart, and
+    an adaptive grid would gain nothing, because W enters the reduced first-order system
+    only linearly (through W Gr), so the interpolation error at a grid interval's midpoint,
+    against the exponential taken there (scipy's expm: a second method), is nearly the same
+    at every speed, 8.6e-8 to 8.7e-8 of the largest entry for the default rotor at 1 ms."""
+    from scipy.linalg import expm
+
+    from rotorfe import export as ex
+
+    arrays = model_arrays(system)
+    d_w = float(arrays["options"][2])          # propagator_speed_step (rad/s)
+    kr, cr, gr = ex._reduced_matrices(system, arrays["phi"])
+    r, h = kr.shape[0], 1e-3
+
+    def prop(w):
+        a = np.zeros((2 * r, 2 * r))
+        a[:r, r:] = np.eye(r)
+        a[r:, :r] = -kr
+        a[r:, r:] = -(cr + w * gr)
+        return expm(a * h)
+
+    errs = []
+    for w0 in (0.0, 100.0, 300.0, 600.0, 900.0, 1100.0):
+        mid = prop(w0 + d_w / 2)
+        lin = 0.5 * (prop(w0) + prop(w0 + d_w))
+        errs.append(np.abs(lin - mid).max() / np.abs(mid).max())
+    assert max(errs) < 1e-7, errs   # measured 8.6e-8 .. 8.7e-8
+    assert max(errs) < 1.03 * min(errs), errs
