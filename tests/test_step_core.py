@@ -589,3 +589,87 @@ def test_linear_propagator_interpolation_errs_alike_at_every_speed(system):
         errs.append(np.abs(lin - mid).max() / np.abs(mid).max())
     assert max(errs) < 1e-7, errs   # measured 8.6e-8 .. 8.7e-8
     assert max(errs) < 1.03 * min(errs), errs
+
+
+def _reduced_propagator(system, arrays):
+    from scipy.linalg import expm
+
+    from rotorfe import export as ex
+
+    kr, cr, gr = ex._reduced_matrices(system, arrays["phi"])
+    r = kr.shape[0]
+
+    def prop(w, h):
+        a = np.zeros((2 * r, 2 * r))
+        a[:r, r:] = np.eye(r)
+        a[r:, :r] = -kr
+        a[r:, r:] = -(cr + w * gr)
+        return expm(a * h)
+
+    return prop
+
+
+@pytest.mark.parametrize("h", [1e-4, 1e-3, 2e-3, 5e-3, 1e-2])
+def test_propagator_fill_errs_far_below_the_linear_interpolation(system, model_file, library, h):
+    """README ("Fewer exponentials"): the C step takes the propagator's exponential at every
+    F-th grid speed and fills the grid points between with the cubic through the four nearest
+    (fill_factor).  Against scipy's expm at every fill point of a coarse interval (a second
+    method), the fill's error is at most 1 % of the error the step already makes by
+    interpolating linearly between grid points, at every step size, for the F the C step
+    picks; the default rotor at 1 ms takes F = 8 (measured: 3.5e-11 against 8.6e-8)."""
+    arrays = model_arrays(system)
+    d_w = float(arrays["options"][2])
+    prop = _reduced_propagator(system, arrays)
+    s = make_step(model_file, library)
+    run(s, np.array([0.0, h]), np.full(2, TWO_PI * 50.0))
+    f = s.propagator_fill(h)
+    assert f in (1, 2, 4, 8)
+    if h == 1e-3:
+        assert f == 8
+    if f == 1:
+        return
+    worst_fill = worst_lin = 0.0
+    for w0 in (0.0, 640.0):   # grid speeds on the coarse lattice (multiples of 8 d_w)
+        p = [prop(w0 + k * f * d_w, h) for k in (-1, 0, 1, 2)]
+        for i in range(1, f):
+            x = i / f
+            lag = [-x * (x - 1) * (x - 2) / 6, (x + 1) * (x - 1) * (x - 2) / 2,
+                   -(x + 1) * x * (x - 2) / 2, (x + 1) * x * (x - 1) / 6]
+            exact = prop(w0 + x * f * d_w, h)
+            fill = sum(c * q for c, q in zip(lag, p))
+            worst_fill = max(worst_fill, np.abs(fill - exact).max() / np.abs(exact).max())
+        mid = prop(w0 + d_w / 2, h)
+        lin = 0.5 * (prop(w0, h) + prop(w0 + d_w, h))
+        worst_lin = max(worst_lin, np.abs(lin - mid).max() / np.abs(mid).max())
+    assert worst_fill <= 0.01 * worst_lin, (f, worst_fill, worst_lin)
+
+
+def test_propagator_fill_leaves_the_run_up_unchanged_with_an_eighth_of_the_exponentials(
+        model_file, library):
+    """The same run-up (5 -> 180 Hz in 3.5 s, 1 ms, from fresh instances) with the
+    propagator grid filled between exponentials and with an exponential at every grid point
+    (rs_set_propagator_fill(0)): outputs within 1e-9 of each channel's peak, and the fill
+    takes at most a sixth of the exponentials (each grid point's own, without it)."""
+    h, n, acc = 1e-3, 3500, TWO_PI * 50.0
+    on, off = make_step(model_file, library), make_step(model_file, library)
+    off.set_propagator_fill(False)
+
+    def ramp(s):   # one step size exactly (run() takes differences of the time grid)
+        u = [0.0] * s.layout.n_in
+        du = [0.0] * s.layout.n_in
+        du[0] = acc
+        u[0] = TWO_PI * 5.0
+        s.init(0.0, u, du)
+        out = [s.outputs]
+        for k in range(n):
+            u[0] = TWO_PI * 5.0 + acc * k * h
+            s.step(k * h, h, u, du)
+            out.append(s.outputs)
+        return np.array(out)
+
+    o_on, o_off = ramp(on), ramp(off)
+    peak = np.abs(o_off[:, :N_PROBE_CH]).max(axis=0)
+    dev = (np.abs(o_on[:, :N_PROBE_CH] - o_off[:, :N_PROBE_CH]).max(axis=0) / peak).max()
+    assert dev < 1e-9, dev
+    assert off.propagator_exps > 200   # every grid point visited: (180 - 5) 2 pi / 5 + 1
+    assert on.propagator_exps * 6 <= off.propagator_exps, (on.propagator_exps, off.propagator_exps)

@@ -87,6 +87,10 @@ const char *rs_isa(void) {
  * state; measured, the outputs then agree with the solved steps to 3e-7 of their peaks). */
 #define SERIES_LEN(r) (5 * (size_t)(r) + 1)
 #define SERIES_TOL 1e-6
+/* Propagator grid (E_at): exponentials are taken at every F-th grid speed (F <= P_FILL_MAX,
+ * chosen per step size by fill_factor) and the grid points between them are the cubic
+ * through the four nearest of those. */
+#define P_FILL_MAX 8
 
 /* ------------------------------------------------------------------ model */
 struct rs_model {
@@ -369,6 +373,7 @@ const char *rs_model_hash(const rs_model *m) { return m->hash; }
 typedef struct {
     double h;
     double **E;     /* per propagator grid point: (2r)^2, NULL until built */
+    int fill;       /* exponentials at every fill-th grid point, the cubic between (E_at) */
 } hslot_t;
 
 /* Interpolation weights of one grid interval at a speed (hermite_at, x_check). */
@@ -408,7 +413,8 @@ struct rs_instance {
     double *PCS, *PGS;            /* r x 2nb: Phi^T C S, Phi^T G S */
     double *Krinv;                /* r x r */
     double *wk;                   /* r balancing scales */
-    int J, Je;                    /* grid half sizes */
+    int J, Je;                    /* grid half sizes (Je: a multiple of P_FILL_MAX with room
+                                     for the fill's outer points) */
     cplx **X;                     /* per grid point: see x_entry_size */
     signed char *Xlev;            /* per cell of 2^X_LMAX grid points: spacing level, -1 unknown */
     cplx *wRc;                    /* 4 r^2 + 22 r complex work: reduced_resolvent and build_X
@@ -432,6 +438,9 @@ struct rs_instance {
     cplx ethv[2];
     int ethn;
     int snext, series;            /* slot to fill next; series allowed (rs_set_sweep_series) */
+    int pfill;                    /* propagator fill allowed (rs_set_propagator_fill) */
+    long nexp;                    /* propagator exponentials taken (rs_propagator_exps) */
+    double gnorm;                 /* ||Gr||_2 (fill_factor) */
     long nseries;                 /* steps taken with the series since rs_init */
     cplx *cX;                     /* X0, X0_W rows interpolated at speed cW */
     double cW;
@@ -533,6 +542,7 @@ rs_instance *rs_new(const rs_model *m, char *err, size_t errlen) {
     in->par = calloc((size_t)in->lay.n_par, sizeof(double));
     in->par[26] = 1.0; /* start_steady */
     in->series = 1;
+    in->pfill = 1;
     int r = m->r, nin = in->lay.n_in, nout = in->lay.n_out;
     in->o_cur = F_HDR;
     in->o_base = in->o_cur + P_HDR + 2 * r;
@@ -1990,15 +2000,58 @@ static int propagator(rs_instance *in, double W, double h, double *e) {
     return RS_OK;
 }
 
+/* Grid points per exponential for step h (1, 2, 4 or P_FILL_MAX): the largest F whose
+ * cubic fill is estimated to err by at most 1 % of the step's linear interpolation between
+ * grid points.  The speed enters the reduced system only through W Gr, so with q = dWe h
+ * ||Gr||_2 the k-th speed derivative of e^{A(W) h} scales like q^k per grid spacing: the
+ * linear interpolation errs by about q^2 / 8, the cubic through four points F spacings
+ * apart by (F q)^4 * 0.5625 / 24 (the largest |(x + 1) x (x - 1) (x - 2)| / 4! on the
+ * middle interval).  Measured (scipy's expm, default rotor, 1 ms: F = 8) the fill errs by
+ * 3.5e-11 of the largest entry against the linear interpolation's 8.6e-8
+ * (tests/test_step_core.py). */
+static int fill_factor(const rs_instance *in, double h) {
+    if (!in->pfill) return 1;
+    double q = in->m->dWe * h * in->gnorm, e1 = q * q / 8.0;
+    for (int F = P_FILL_MAX; F >= 2; F /= 2) {
+        double x = F * q;
+        if (0.0234375 * x * x * x * x <= 0.01 * e1) return F;
+    }
+    return 1;
+}
+
 /* Propagator at propagator grid point j for the slot's step (built once), stored
  * transposed (entry (i, k) at k n + i): the step applies it column by column (axpy form,
- * vectorised; a row-by-row dot product is one dependent chain of adds per row). */
+ * vectorised; a row-by-row dot product is one dependent chain of adds per row).  At every
+ * hs->fill-th grid speed (W = 0 among them) the exponential, between them the cubic
+ * (Lagrange) through the exponentials at the four nearest (fill_factor). */
 static const double *E_at(rs_instance *in, hslot_t *hs, int j) {
     if (hs->E[j]) return hs->E[j];
-    int n = 2 * in->m->r;
+    int n = 2 * in->m->r, F = hs->fill, k = j - in->Je;
     size_t nn = (size_t)n * n;
+    if (F > 1 && k % F != 0) {
+        int c = (k >= 0 ? k : k - F + 1) / F, j0 = in->Je + (c - 1) * F;   /* floor(k / F) */
+        double x = (double)(k - c * F) / F;
+        const double *P[4];
+        for (int q = 0; q < 4; ++q) {
+            int jq = j0 + q * F;
+            if (jq < 0 || jq > 2 * in->Je) {
+                fail(in, "propagator grid point %d out of range", jq);
+                return NULL;
+            }
+            if (!(P[q] = E_at(in, hs, jq))) return NULL;
+        }
+        double L[4] = {-x * (x - 1.0) * (x - 2.0) / 6.0, (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0,
+                       -(x + 1.0) * x * (x - 2.0) / 2.0, (x + 1.0) * x * (x - 1.0) / 6.0};
+        double *e = malloc(nn * sizeof(double));
+        if (!e) { fail(in, "out of memory"); return NULL; }
+        for (size_t i = 0; i < nn; ++i)
+            e[i] = L[0] * P[0][i] + L[1] * P[1][i] + L[2] * P[2][i] + L[3] * P[3][i];
+        hs->E[j] = e;
+        return e;
+    }
     double *rows = malloc(nn * sizeof(double)), *e = malloc(nn * sizeof(double));
     if (!rows || !e) { free(rows); free(e); fail(in, "out of memory"); return NULL; }
+    in->nexp++;
     if (propagator(in, (j - in->Je) * in->m->dWe, hs->h, rows) != RS_OK) {
         free(rows);
         free(e);
@@ -2023,6 +2076,7 @@ static hslot_t *slot_for(rs_instance *in, double h) {
     }
     hs->E = calloc((size_t)2 * in->Je + 1, sizeof(double *));
     hs->h = h;
+    hs->fill = fill_factor(in, h);
     if (!hs->E) { fail(in, "out of memory"); return NULL; }
     return hs;
 }
@@ -2155,7 +2209,10 @@ static int setup(rs_instance *in) {
         int half = 1 << (X_LMAX - 1), J = (int)ceil(m->Wmax / m->dW) + 2;
         in->J = (J + half - 1) / half * half;
     }
-    in->Je = (int)ceil(m->Wmax / m->dWe) + 2;
+    {   /* the fill's outer points (2 P_FILL_MAX beyond the last grid speed used) in range */
+        int Je = (int)ceil(m->Wmax / m->dWe) + 2 + 2 * P_FILL_MAX;
+        in->Je = (Je + P_FILL_MAX - 1) / P_FILL_MAX * P_FILL_MAX;
+    }
     in->X = calloc((size_t)2 * in->J + 1, sizeof(cplx *));
     size_t ncell = (size_t)(2 * in->J) >> X_LMAX;
     in->Xlev = malloc(ncell);
@@ -2267,6 +2324,29 @@ static int setup(rs_instance *in) {
             in->CrT[b * r + a] = in->Cr[a * r + b];
             in->GrT[b * r + a] = in->Gr[a * r + b];
         }
+    {   /* ||Gr||_2 by power iteration on Gr^T Gr (fill_factor) */
+        double *v = in->wA, *w = v + r, lam = 0.0;
+        for (int a = 0; a < r; ++a) v[a] = 1.0 + 0.37 * a;
+        for (int it = 0; it < 200; ++it) {
+            double nv = 0.0;
+            for (int a = 0; a < r; ++a) {
+                double t = 0.0;
+                for (int b = 0; b < r; ++b) t += in->Gr[a * r + b] * v[b];
+                w[a] = t;
+            }
+            for (int b = 0; b < r; ++b) {
+                double t = 0.0;
+                for (int a = 0; a < r; ++a) t += in->Gr[a * r + b] * w[a];
+                v[b] = t;
+                nv += t * t;
+            }
+            nv = sqrt(nv);
+            if (!(nv > 0.0)) { lam = 0.0; break; }
+            lam = nv;   /* |Gr^T Gr v| for |v| = 1 */
+            for (int b = 0; b < r; ++b) v[b] /= nv;
+        }
+        in->gnorm = sqrt(lam);
+    }
     {
         double *t = in->wA;
         memcpy(t, in->Kr, (size_t)r * r * sizeof(double));
@@ -2974,6 +3054,30 @@ long rs_sweep_series_steps(const rs_instance *in) { return in ? in->nseries : 0;
 int rs_set_sweep_series(rs_instance *in, int on) {
     if (!in) return RS_ERROR;
     in->series = on != 0;
+    return RS_OK;
+}
+
+long rs_propagator_exps(const rs_instance *in) { return in ? in->nexp : 0; }
+
+int rs_propagator_fill(const rs_instance *in, double h) {
+    return in && in->Gr && h > 0.0 ? fill_factor(in, h) : 0;
+}
+
+int rs_set_propagator_fill(rs_instance *in, int on) {
+    if (!in) return RS_ERROR;
+    if ((on != 0) != in->pfill) {   /* the propagators built so far belong to the other rule */
+        for (int s = 0; s < N_HSLOTS; ++s) {
+            if (in->hs[s].E) {
+                for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
+                free(in->hs[s].E);
+            }
+            in->hs[s].E = NULL;
+            in->hs[s].h = 0.0;
+        }
+        in->hnext = 0;
+        in->eW = in->eh = NAN;
+    }
+    in->pfill = on != 0;
     return RS_OK;
 }
 

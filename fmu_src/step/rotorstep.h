@@ -142,6 +142,19 @@ RS_API int rs_table_entries(const rs_instance *inst);
 RS_API int rs_set_sweep_series(rs_instance *inst, int on);
 RS_API long rs_sweep_series_steps(const rs_instance *inst);
 
+/* Propagators (the transient's exponentials, per step size on a speed grid, README "The C
+ * time step"): the exponential is taken at every F-th grid speed, F = 8 where the cubic
+ * through four of them is estimated to err by under 1 % of the step's own linear
+ * interpolation between grid speeds (fewer for long steps, 1 if none qualifies), and the
+ * grid points between are that cubic (on by default).  rs_set_propagator_fill(inst, 0)
+ * takes the exponential at every grid point (the propagators built so far are dropped when
+ * the setting changes); rs_propagator_exps counts the exponentials the instance has taken;
+ * rs_propagator_fill gives the F it uses for a step size. */
+RS_API int rs_set_propagator_fill(rs_instance *inst, int on);
+RS_API long rs_propagator_exps(const rs_instance *inst);
+/* F for step h (after rs_init; 0 before, or for h <= 0). */
+RS_API int rs_propagator_fill(const rs_instance *inst, double h);
+
 /* The instruction set the step runs with in this process: "avx2+fma" where the library
  * holds its AVX2 copy (x86-64 builds by gcc and mingw-w64, rotorstep_avx2.c) and the CPU and operating
  * system support AVX2 and FMA, else "baseline" (x86-64 SSE2); ROTORSTEP_ISA=baseline in the

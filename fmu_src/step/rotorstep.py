@@ -150,6 +150,9 @@ def load_library(path=None) -> ctypes.CDLL:
         "rs_table_entries": (i, [vp]),
         "rs_set_sweep_series": (i, [vp, i]),
         "rs_sweep_series_steps": (ctypes.c_long, [vp]),
+        "rs_set_propagator_fill": (i, [vp, i]),
+        "rs_propagator_exps": (ctypes.c_long, [vp]),
+        "rs_propagator_fill": (i, [vp, ctypes.c_double]),
         "rs_isa": (cp, []),
         "rs_time": (ctypes.c_double, [vp]),
         "rs_state_size": (sz, [vp]),
@@ -269,6 +272,19 @@ class Step:
     def set_sweep_series(self, on: bool) -> None:
         """Allow (default) or forbid the sweep series; forbidden, every speed change solves."""
         self._check(self._lib.rs_set_sweep_series(self._inst, 1 if on else 0))
+
+    @property
+    def propagator_exps(self) -> int:
+        """Matrix exponentials the instance has taken for its propagators (diagnostics)."""
+        return self._lib.rs_propagator_exps(self._inst)
+
+    def propagator_fill(self, h: float) -> int:
+        """Propagator grid points per exponential for step ``h`` (s): 1, 2, 4 or 8 (after init)."""
+        return self._lib.rs_propagator_fill(self._inst, h)
+
+    def set_propagator_fill(self, on: bool) -> None:
+        """Fill the propagator grid between exponentials (default) or take one at every point."""
+        self._check(self._lib.rs_set_propagator_fill(self._inst, 1 if on else 0))
 
     @property
     def time(self) -> float:

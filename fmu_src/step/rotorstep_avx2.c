@@ -31,7 +31,10 @@
 #define rs_model_load rs_avx2_model_load
 #define rs_new rs_avx2_new
 #define rs_outputs rs_avx2_outputs
+#define rs_propagator_exps rs_avx2_propagator_exps
+#define rs_propagator_fill rs_avx2_propagator_fill
 #define rs_set_param rs_avx2_set_param
+#define rs_set_propagator_fill rs_avx2_set_propagator_fill
 #define rs_set_state rs_avx2_set_state
 #define rs_set_sweep_series rs_avx2_set_sweep_series
 #define rs_state_size rs_avx2_state_size
