@@ -403,8 +403,11 @@ struct rs_instance {
     int initialized;
     /* derived at rs_init */
     int nod, nrow, r2;            /* output dofs, table rows (r + nod), 2r */
+    int nodp, rp;                 /* nod and r rounded up to whole vectors of 4 (the
+                                     leading dimensions of PhT and CrT, GrT, wCt) */
     int *od;                      /* output dof indices: probes u,v then journals u,v */
-    double *PhT;                  /* r x nod: Phi's rows at the output dofs, transposed */
+    double *PhT;                  /* r x nodp: Phi's rows at the output dofs, transposed
+                                     (rows nod .. nodp zero) */
     double *Kb, *Cb;              /* active bearing coefficients nb x 4 (0 when detached) */
     cplx *Fu, *Bw;                /* nd: unbalance phasor per W^2, bow phasor */
     double *Kt, *Ct;              /* total K and C (nd x nd) */
@@ -446,7 +449,9 @@ struct rs_instance {
     double cW;
     cplx *wbp, *Bwp;              /* build_X's band products (16 nd); the bow's (4 nd, setup) */
     int bow;                      /* Bw not all zero */
-    double *sdv, sdW, sdA, sdT;   /* steady's last rows d, v (2 nrow) at (sdW, sdA, sdT) */
+    double *sdv, sdW[2], sdA[2], sdT[2];   /* steady's rows d, v (2 nrow each) at two
+                                     (W, a, th): a step's start and end */
+    int sdn;                      /* the slot steady fills next */
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
                                      (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
@@ -456,7 +461,7 @@ struct rs_instance {
                                      reduced LU of reduced_resolvent and wLU (the window) */
     int *Kpiv;
     double *wCt;                  /* (Cr + W Gr)^T at the step's mid speed */
-    double *CrT, *GrT;            /* Cr, Gr transposed (r x r) */
+    double *CrT, *GrT;            /* Cr, Gr transposed (r x rp, rows r .. rp zero) */
     double *wRs;                  /* the step's reduced resolvent, split (2 r^2) */
     cplx *wLU;                    /* window steps: LU of the reduced dynamic stiffness (r^2) */
     int *wpiv;
@@ -852,27 +857,26 @@ static void lu_real_solve(const double *a, int n, const int *piv, double *b, int
  * dependent chain of FMAs is m long, not 2 m. */
 #if COL_VEC
 #define COL_MAX_NV 8
-/* y[i .. i + NV VW) of A x + B z (B NULL: A x); NV a constant after inlining, so that the
- * sums are registers. */
+/* y[i .. i + NV VW) of wa A x + wb B x (B NULL: A x); NV a constant after inlining, so that
+ * the sums are registers. */
 static inline __attribute__((always_inline)) void
-col_mv_nv(const double *restrict A, const double *restrict B, int lda, int m,
-          const double *restrict x, const double *restrict z, double *restrict y, int i,
-          const int NV) {
+col_mv_nv(const double *restrict A, const double *restrict B, double wa, double wb, int lda,
+          int m, const double *restrict x, double *restrict y, int i, const int NV) {
     vd s[COL_MAX_NV], t[COL_MAX_NV];
     for (int v = 0; v < NV; ++v) s[v] = t[v] = (vd){0};
     if (B) {
         for (int k = 0; k < m; ++k) {
             const double *a = A + (size_t)k * lda + i, *b = B + (size_t)k * lda + i;
-            double xk = x[k], zk = z[k];
+            double xk = x[k];
             for (int v = 0; v < NV; ++v) {
                 vd av, bv;
                 VLD(av, a + v * VW);
                 VLD(bv, b + v * VW);
                 s[v] += av * xk;
-                t[v] += bv * zk;
+                t[v] += bv * xk;
             }
         }
-        for (int v = 0; v < NV; ++v) s[v] += t[v];
+        for (int v = 0; v < NV; ++v) s[v] = wa * s[v] + wb * t[v];
     } else
         for (int k = 0; k < m; ++k) {
             const double *a = A + (size_t)k * lda + i;
@@ -910,37 +914,37 @@ col_mv_pair_nv(const double *restrict A, int lda, int m, const double *restrict 
 }
 #endif
 
-/* y = A x + B z over m columns (B NULL: y = A x). */
-static void col_mv(const double *restrict A, const double *restrict B, int lda, int n, int m,
-                   const double *restrict x, const double *restrict z, double *restrict y) {
+/* y = wa A x + wb B x over m columns (B NULL: y = A x). */
+static void col_mv(const double *restrict A, const double *restrict B, double wa, double wb,
+                   int lda, int n, int m, const double *restrict x, double *restrict y) {
     int i = 0;
 #if COL_VEC
     while (n - i >= VW) {
         int nv = (n - i) / VW;
         switch (nv > COL_MAX_NV ? COL_MAX_NV : nv) {
-        case 1: col_mv_nv(A, B, lda, m, x, z, y, i, 1); break;
-        case 2: col_mv_nv(A, B, lda, m, x, z, y, i, 2); break;
-        case 3: col_mv_nv(A, B, lda, m, x, z, y, i, 3); break;
-        case 4: col_mv_nv(A, B, lda, m, x, z, y, i, 4); break;
-        case 5: col_mv_nv(A, B, lda, m, x, z, y, i, 5); break;
-        case 6: col_mv_nv(A, B, lda, m, x, z, y, i, 6); break;
-        case 7: col_mv_nv(A, B, lda, m, x, z, y, i, 7); break;
-        default: col_mv_nv(A, B, lda, m, x, z, y, i, 8); break;
+        case 1: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 1); break;
+        case 2: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 2); break;
+        case 3: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 3); break;
+        case 4: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 4); break;
+        case 5: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 5); break;
+        case 6: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 6); break;
+        case 7: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 7); break;
+        default: col_mv_nv(A, B, wa, wb, lda, m, x, y, i, 8); break;
         }
         i += (nv > COL_MAX_NV ? COL_MAX_NV : nv) * VW;
     }
     if (i < n && n >= VW) {   /* the last rows: overlap (same sums again) */
-        col_mv_nv(A, B, lda, m, x, z, y, n - VW, 1);
+        col_mv_nv(A, B, wa, wb, lda, m, x, y, n - VW, 1);
         i = n;
     }
 #endif
     for (; i < n; ++i) {
-        double s = 0.0;
+        double s = 0.0, t = 0.0;
         for (int k = 0; k < m; ++k) {
             s += A[(size_t)k * lda + i] * x[k];
-            if (B) s += B[(size_t)k * lda + i] * z[k];
+            if (B) t += B[(size_t)k * lda + i] * x[k];
         }
-        y[i] = s;
+        y[i] = B ? wa * s + wb * t : s;
     }
 }
 
@@ -1764,17 +1768,101 @@ static void re_rows(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, int n,
     }
 }
 
-/* Steady-state rows at (W, a, th): disp d[nrow] = Re(X0 e^{i th}),
- * vel v[nrow] = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives. */
-static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
+/* y = Re(x e) (add 0) or y += Re(x e) (add 1) over n complex rows, VW rows at a time as
+ * re_rows. */
+static void re_mul(const cplx *x, cplx e, int n, int add, double *y) {
+    int i = 0;
+#if COL_VEC
+#if VW == 4
+    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
+    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)};
+#else
+    const vlong ev = {0, 2}, od = {1, 3};
+    const vd ce = {creal(e), -cimag(e)};
+#endif
+    const double *xd = (const double *)x;
+    for (; i + VW <= n; i += VW) {
+        vd x0, x1, yv;
+        VLD(x0, xd + 2 * i); VLD(x1, xd + 2 * i + VW);
+        vd p0 = x0 * ce, p1 = x1 * ce;
+        vd q = __builtin_shuffle(p0, p1, ev) + __builtin_shuffle(p0, p1, od);
+        if (add) {
+            VLD(yv, y + i);
+            q += yv;
+        }
+        VST(y + i, q);
+    }
+#endif
+    for (; i < n; ++i) y[i] = (add ? y[i] : 0.0) + creal(x[i] * e);
+}
+
+/* d += Re(x e + y f), v += Re(x g + y k) over n complex rows (steady's high-mode rows: x =
+ * G1, y = G2), VW rows at a time as re_rows. */
+static void re_rows_add(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, cplx k, int n,
+                        double *d, double *v) {
+    int i = 0;
+#if COL_VEC
+#if VW == 4
+    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
+    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)},
+             cf = {creal(f), -cimag(f), creal(f), -cimag(f)},
+             cg = {creal(g), -cimag(g), creal(g), -cimag(g)},
+             ck = {creal(k), -cimag(k), creal(k), -cimag(k)};
+#else
+    const vlong ev = {0, 2}, od = {1, 3};
+    const vd ce = {creal(e), -cimag(e)}, cf = {creal(f), -cimag(f)}, cg = {creal(g), -cimag(g)},
+             ck = {creal(k), -cimag(k)};
+#endif
+    const double *xd = (const double *)x, *yd = (const double *)y;
+    for (; i + VW <= n; i += VW) {
+        vd x0, x1, y0, y1, dv, vv;
+        VLD(x0, xd + 2 * i); VLD(x1, xd + 2 * i + VW);
+        VLD(y0, yd + 2 * i); VLD(y1, yd + 2 * i + VW);
+        vd p0 = x0 * ce + y0 * cf, p1 = x1 * ce + y1 * cf;
+        vd q0 = x0 * cg + y0 * ck, q1 = x1 * cg + y1 * ck;
+        VLD(dv, d + i);
+        VLD(vv, v + i);
+        dv += __builtin_shuffle(p0, p1, ev) + __builtin_shuffle(p0, p1, od);
+        vv += __builtin_shuffle(q0, q1, ev) + __builtin_shuffle(q0, q1, od);
+        VST(d + i, dv);
+        VST(v + i, vv);
+    }
+    for (; i + VW / 2 <= n; i += VW / 2) {   /* VW / 2 rows: one vector of each array */
+        vd x0, y0;
+        VLD(x0, xd + 2 * i);
+        VLD(y0, yd + 2 * i);
+        vd p0 = x0 * ce + y0 * cf, q0 = x0 * cg + y0 * ck;
+        for (int l = 0; l < VW / 2; ++l) {
+            d[i + l] += p0[2 * l] + p0[2 * l + 1];
+            v[i + l] += q0[2 * l] + q0[2 * l + 1];
+        }
+    }
+#endif
+    for (; i < n; ++i) {
+        d[i] += creal(x[i] * e + y[i] * f);
+        v[i] += creal(x[i] * g + y[i] * k);
+    }
+}
+
+/* Steady-state rows at (W, a, th): disp *dp = Re(X0 e^{i th}) (nrow),
+ * vel *vp = Re((i W X0 + a X0_W) e^{i th}); cubic Hermite in W with exact derivatives.  The
+ * rows are kept for the last two (W, a, th) asked (a step's end is the next one's start) and
+ * stay valid until the second call after this one. */
+static int steady_rows(rs_instance *in, double W, double a, double th, const double **dp,
+                       const double **vp) {
     int nrow = in->nrow;
     int r = in->m->r, nod = in->nod;
     cplx *X0c = in->cX, *X0Wc = in->cX + nrow, *G1c = X0Wc + nrow, *G2c = G1c + nod;
-    if (W == in->sdW && a == in->sdA && th == in->sdT) {   /* a step's end is the next's start */
-        memcpy(d, in->sdv, (size_t)nrow * sizeof(double));
-        memcpy(v, in->sdv + nrow, (size_t)nrow * sizeof(double));
-        return RS_OK;
-    }
+    for (int s = 0; s < 2; ++s)
+        if (W == in->sdW[s] && a == in->sdA[s] && th == in->sdT[s]) {
+            *dp = in->sdv + 2 * (size_t)s * nrow;
+            *vp = *dp + nrow;
+            in->sdn = 1 - s;   /* keep this one while the other is filled */
+            return RS_OK;
+        }
+    int s = in->sdn;
+    double *d = in->sdv + 2 * (size_t)s * nrow, *v = d + nrow;
+    in->sdW[s] = NAN;   /* being filled */
     if (W != in->cW) {   /* interpolate once per speed (the next step starts at this speed) */
         const cplx *A, *B;
         hw_t hw;
@@ -1791,18 +1879,23 @@ static int steady(rs_instance *in, double W, double a, double th, double *d, dou
     }
     cplx e = expi(in, th), iwe = I * W * e, ae = a * e;
     re_rows(X0c, X0Wc, e, iwe, ae, nrow, d, v);
-    if (a != 0.0) {   /* static high-mode response to the sweep load, output rows */
-        for (int k = 0; k < nod; ++k) {
-            cplx q = -a * G1c[k] - a * a * G2c[k];
-            d[r + k] += creal(q * e);
-            v[r + k] += creal(q * iwe);
-        }
-    }
-    memcpy(in->sdv, d, (size_t)nrow * sizeof(double));
-    memcpy(in->sdv + nrow, v, (size_t)nrow * sizeof(double));
-    in->sdW = W;
-    in->sdA = a;
-    in->sdT = th;
+    if (a != 0.0)   /* static high-mode response to the sweep load -a G1 - a^2 G2, output rows */
+        re_rows_add(G1c, G2c, -a * e, -a * a * e, -a * iwe, -a * a * iwe, nod, d + r, v + r);
+    in->sdW[s] = W;
+    in->sdA[s] = a;
+    in->sdT[s] = th;
+    in->sdn = 1 - s;
+    *dp = d;
+    *vp = v;
+    return RS_OK;
+}
+
+/* steady_rows copied into d, v (nrow each). */
+static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
+    const double *sd, *sv;
+    if (steady_rows(in, W, a, th, &sd, &sv) != RS_OK) return RS_ERROR;
+    memcpy(d, sd, (size_t)in->nrow * sizeof(double));
+    memcpy(v, sv, (size_t)in->nrow * sizeof(double));
     return RS_OK;
 }
 
@@ -1907,7 +2000,7 @@ static void apply_resolvent(const rs_instance *in, const cplx *lu, const cplx *l
     }
     if (!u1zero) {   /* + Ct u (CtT: Ct by columns) */
         for (int b = 0; b < r; ++b) { ur[b] = creal(u[b]); ui[b] = cimag(u[b]); }
-        col_mv_pair(CtT, r, r, r, ur, ui, cr, ci);
+        col_mv_pair(CtT, in->rp, r, r, ur, ui, cr, ci);
         for (int a = 0; a < r; ++a) { tre[a] += cr[a]; tim[a] += ci[a]; }
     }
     for (int a = 0; a < r; ++a) x[a] = tre[a] + I * tim[a];
@@ -1943,6 +2036,19 @@ static void steady_window(rs_instance *in, double W, double a, double th, double
 static int ss_rows(rs_instance *in, int win, double W, double a, double th, double *d, double *v) {
     if (win) { steady_window(in, W, a, th, d, v); return RS_OK; }
     return steady(in, W, a, th, d, v);
+}
+
+/* ss_rows by pointers: *dp, *vp are steady_rows' (valid until its second call after this
+ * one), or in a window d, v filled. */
+static int ss_rows_at(rs_instance *in, int win, double W, double a, double th, double *d,
+                      double *v, const double **dp, const double **vp) {
+    if (win) {
+        steady_window(in, W, a, th, d, v);
+        *dp = d;
+        *vp = v;
+        return RS_OK;
+    }
+    return steady_rows(in, W, a, th, dp, vp);
 }
 
 /* LU (full: band_lu with kl = r - 1) of the reduced dynamic stiffness
@@ -2125,10 +2231,13 @@ static int setup(rs_instance *in) {
     in->nod = 2 * np + 2 * nb;
     in->nrow = r + in->nod;
     in->r2 = 2 * r;
+    /* one pass of col_mv_pair (whole vectors) over padded columns */
+    in->nodp = (in->nod + 3) / 4 * 4;
+    in->rp = (r + 3) / 4 * 4;
     int nrow = in->nrow, n2 = 2 * r, nf = 2 * nb;
     size_t nn = (size_t)nd * nd, n2n2 = (size_t)n2 * n2;
     in->od = malloc((size_t)(in->nod ? in->nod : 1) * sizeof(int));
-    in->PhT = malloc((size_t)r * (in->nod ? in->nod : 1) * sizeof(double));
+    in->PhT = calloc((size_t)r * (in->nodp ? in->nodp : 1), sizeof(double));
     in->Kb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
     in->Cb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
     in->Fu = calloc((size_t)nd, sizeof(cplx));
@@ -2147,7 +2256,7 @@ static int setup(rs_instance *in) {
     in->wv = malloc((size_t)6 * nd * sizeof(cplx));
     in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
-    in->sdv = malloc(2 * (size_t)nrow * sizeof(double));
+    in->sdv = malloc(4 * (size_t)nrow * sizeof(double));
     in->wbp = malloc((size_t)16 * nd * sizeof(cplx));
     in->Bwp = malloc((size_t)4 * nd * sizeof(cplx));
     in->wsd = malloc((size_t)4 * nrow * sizeof(double));
@@ -2167,14 +2276,15 @@ static int setup(rs_instance *in) {
     in->rLc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
     in->wLUc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
     in->Kpiv = malloc((size_t)nd * sizeof(int));
-    in->wCt = malloc((size_t)r * r * sizeof(double));
-    in->CrT = malloc((size_t)r * r * sizeof(double));
-    in->GrT = malloc((size_t)r * r * sizeof(double));
+    in->wCt = calloc((size_t)r * in->rp, sizeof(double));
+    in->CrT = calloc((size_t)r * in->rp, sizeof(double));
+    in->GrT = calloc((size_t)r * in->rp, sizeof(double));
     in->wRs = malloc(2 * (size_t)r * r * sizeof(double));
     in->wLU = malloc((size_t)r * r * sizeof(cplx));
     in->wpiv = malloc((size_t)r * sizeof(int));
     in->Ecur = malloc(n2n2 * sizeof(double));
-    in->cW = in->eW = in->eh = in->sdW = NAN;
+    in->cW = in->eW = in->eh = in->sdW[0] = in->sdW[1] = NAN;
+    in->sdn = 0;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
     in->mlq = malloc((size_t)2 * r * sizeof(cplx));
@@ -2203,7 +2313,7 @@ static int setup(rs_instance *in) {
     in->wA = malloc(n2n2 * sizeof(double)); in->wB = malloc(n2n2 * sizeof(double));
     in->wC = malloc(n2n2 * sizeof(double)); in->wE = malloc(n2n2 * sizeof(double));
     in->wF = malloc(n2n2 * sizeof(double));
-    size_t ng = (size_t)2 * in->nod + 2 * r;
+    size_t ng = (size_t)2 * in->nodp + 2 * r;
     in->wG = malloc((ng > n2n2 ? ng : n2n2) * sizeof(double));
     {   /* 2 J a whole number of cells */
         int half = 1 << (X_LMAX - 1), J = (int)ceil(m->Wmax / m->dW) + 2;
@@ -2232,7 +2342,7 @@ static int setup(rs_instance *in) {
         in->od[2 * np + 2 * k + 1] = 4 * (m->bnode[k] - 1) + 1;
     }
     for (int k = 0; k < r; ++k)
-        for (int o = 0; o < in->nod; ++o) in->PhT[(size_t)k * in->nod + o] = m->phi[(size_t)in->od[o] * r + k];
+        for (int o = 0; o < in->nod; ++o) in->PhT[(size_t)k * in->nodp + o] = m->phi[(size_t)in->od[o] * r + k];
     /* active bearings, total K and C */
     memcpy(in->Kt, m->Ksh, nn * sizeof(double));
     memcpy(in->Ct, m->Csh, nn * sizeof(double));
@@ -2321,8 +2431,8 @@ static int setup(rs_instance *in) {
     }
     for (int a = 0; a < r; ++a)
         for (int b = 0; b < r; ++b) {
-            in->CrT[b * r + a] = in->Cr[a * r + b];
-            in->GrT[b * r + a] = in->Gr[a * r + b];
+            in->CrT[b * in->rp + a] = in->Cr[a * r + b];
+            in->GrT[b * in->rp + a] = in->Gr[a * r + b];
         }
     {   /* ||Gr||_2 by power iteration on Gr^T Gr (fill_factor) */
         double *v = in->wA, *w = v + r, lam = 0.0;
@@ -2469,7 +2579,7 @@ static void eff_force(const rs_instance *in, const double *inp, double *F) {
 }
 
 /* Outputs at the end state: z (2r), steady rows d, v at (W, a, th), forces F, dF, inputs at
- * the end (for base motion), transient y (2r). */
+ * the end (for base motion), transient y (2r); fz: F and dF all zero (all_zero). */
 /* 1 when x[0..n) are all zero (the static force terms are then skipped: adding exact zeros). */
 static int all_zero(const double *x, int n) {
     for (int i = 0; i < n; ++i) if (x[i] != 0.0) return 0;
@@ -2477,21 +2587,27 @@ static int all_zero(const double *x, int n) {
 }
 
 static void make_outputs(rs_instance *in, const double *d, const double *v, const double *F,
-                         const double *dF, const double *y, const double *inp_end, double *out,
-                         double th, double kp, double rev) {
+                         const double *dF, int fz, const double *y, const double *inp_end,
+                         double *out, double th, double kp, double rev) {
     const rs_model *m = in->m;
     int r = m->r, nf = 2 * m->nb, np = m->np;
-    double *restrict q = in->wG, *restrict qd = in->wG + in->nod;
-    int nod = in->nod, fz = all_zero(F, nf) && all_zero(dF, nf);
-    col_mv_pair(in->PhT, nod, nod, r, y, y + r, q, qd);   /* Phi_od y (PhT: columns) */
-    for (int o = 0; o < nod; ++o) {
-        double s = d[r + o], sv = v[r + o];
-        const double *srow = in->Srow + (size_t)(r + o) * nf;
-        if (!fz)
+    double *restrict q = in->wG, *restrict qd = in->wG + in->nodp;
+    int nod = in->nod;
+    /* Phi_od y (PhT: columns; nodp rows, the last nodp - nod zero) */
+    col_mv_pair(in->PhT, in->nodp, in->nodp, r, y, y + r, q, qd);
+    if (fz)
+        for (int o = 0; o < nod; ++o) {
+            q[o] += d[r + o];
+            qd[o] += v[r + o];
+        }
+    else
+        for (int o = 0; o < nod; ++o) {
+            double s = d[r + o], sv = v[r + o];
+            const double *srow = in->Srow + (size_t)(r + o) * nf;
             for (int f = 0; f < nf; ++f) { s += srow[f] * F[f]; sv += srow[f] * dF[f]; }
-        q[o] += s;
-        qd[o] += sv;
-    }
+            q[o] += s;
+            qd[o] += sv;
+        }
     for (int p = 0; p < 2 * np; ++p) out[p] = q[p];
     for (int k = 0; k < m->nb; ++k) {
         const double *b = inp_end + 1 + 6 * k, *K = in->Kb + 4 * k, *C = in->Cb + 4 * k;
@@ -2518,14 +2634,14 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     if (fabs(W1) > m->Wmax || fabs(W0) > m->Wmax)
         return fail(in, "speed: expected |W| <= max_speed = %.6g rad/s (export option) within "
                     "the step, got %.9g .. %.9g", m->Wmax, W0, W1);
-    double *d = in->wsd, *F0 = in->wsf;
-    double *v = d + nrow, *d1 = d + 2 * nrow, *v1 = d + 3 * nrow;
+    double *F0 = in->wsf;
+    const double *d, *v, *d1, *v1;   /* steady rows at the step's start and end (ss_rows_at) */
     double *dF = F0 + nf, *F1 = F0 + 2 * nf, *y = F0 + 3 * nf, *y1 = y + n2, *iend = y1 + n2,
-           *ypend = iend + nin, *ca = ypend + n2, *cb = ca + n2;
+           *ypend = iend + nin;
     int rc = RS_ERROR;
     double th0 = src[P_TH];
     int win = in_window(in, W0 < W1 ? W0 : W1, W0 < W1 ? W1 : W0);
-    if (ss_rows(in, win, W0, a, th0, d, v) != RS_OK) goto done;
+    if (ss_rows_at(in, win, W0, a, th0, in->wsd, in->wsd + nrow, &d, &v) != RS_OK) goto done;
     eff_force(in, inp, F0);
     eff_force(in, din, dF);   /* slopes: the same linear map (speed slot unused) */
     for (int f = 0; f < nf; ++f) F1[f] = F0[f] + dF[f] * h;
@@ -2533,16 +2649,21 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     int fz = all_zero(F0, nf) && all_zero(dF, nf);   /* no force terms (F1 = 0 too) */
     /* transient at the start */
     const double *z0 = src + P_HDR;
-    for (int k = 0; k < r; ++k) {
-        double sd = d[k], sv = v[k];
-        const double *srow = in->Srow + (size_t)k * nf;
-        if (!fz)
+    if (fz)
+        for (int k = 0; k < r; ++k) {
+            y[k] = z0[k] - d[k];
+            y[r + k] = z0[r + k] - v[k];
+        }
+    else
+        for (int k = 0; k < r; ++k) {
+            double sd = d[k], sv = v[k];
+            const double *srow = in->Srow + (size_t)k * nf;
             for (int f = 0; f < nf; ++f) { sd += srow[f] * F0[f]; sv += srow[f] * dF[f]; }
-        y[k] = z0[k] - sd;
-        y[r + k] = z0[r + k] - sv;
-    }
+            y[k] = z0[k] - sd;
+            y[r + k] = z0[r + k] - sv;
+        }
     /* particular solution of the force ramp: Kr p = -(Phi^T C S + Wm Phi^T G S) dF */
-    double *p = in->wG + 2 * in->nod;  /* r */
+    double *p = in->wG + 2 * in->nodp;  /* r (after make_outputs' q, qd) */
     int ramp = 0;
     for (int f = 0; f < nf; ++f) if (dF[f] != 0.0) ramp = 1;
     if (ramp) {
@@ -2572,10 +2693,8 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         if (Pa && Pb) {
             double th1 = th0 + W0 * h + 0.5 * a * h * h;
             cplx e0 = expi(in, th0), e1 = expi(in, th1);
-            for (int k = 0; k < n2; ++k) {
-                y[k] -= creal(Pa[k] * e0);
-                ypend[k] = creal(Pb[k] * e1);
-            }
+            re_mul(Pa, -e0, n2, 1, y);       /* y -= Re(Pa e0) */
+            re_mul(Pb, e1, n2, 0, ypend);    /* ypend = Re(Pb e1) */
             series = 1;
             in->nseries++;
         }
@@ -2613,7 +2732,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             cp[k] = 2.0 * (bp - 2.0 * b0 + bm) / (h * h); /* b2 */
         }
         double *Ct = in->wCt;   /* transposed */
-        for (int k = 0; k < r * r; ++k) Ct[k] = in->CrT[k] + Wm * in->GrT[k];
+        for (int k = 0; k < r * in->rp; ++k) Ct[k] = in->CrT[k] + Wm * in->GrT[k];
         double sh = 0.5 * h;
         cplx eb = cos(wc * sh) - I * sin(wc * sh), ef = conj(eb);
         if (lu) {   /* the window: the resolvent applied by solves (apply_resolvent) */
@@ -2639,18 +2758,18 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             double *q = (double *)u;   /* u, P2, P1, P0 and tmp: 24 r doubles free here */
             double *tr = q, *ti = q + r, *x2r = q + 2 * r, *x2i = q + 3 * r, *x1r = q + 4 * r,
                    *x1i = q + 5 * r, *x0r = q + 6 * r, *x0i = q + 7 * r, *cr = q + 8 * r,
-                   *ci = q + 9 * r;
+                   *ci = cr + in->rp;   /* rp rows each (col_mv_pair below) */
             const double *Rr = R, *Ri = R + (size_t)r * r;
             double w = wc;
             for (int k = 0; k < r; ++k) { tr[k] = creal(cp[k]); ti[k] = cimag(cp[k]); }
             col_cmv(Rr, Ri, r, tr, ti, x2r, x2i);
-            col_mv_pair(Ct, r, r, r, x2r, x2i, cr, ci);
+            col_mv_pair(Ct, in->rp, in->rp, r, x2r, x2i, cr, ci);
             for (int k = 0; k < r; ++k) {
                 tr[k] = creal(c0[k]) + 4.0 * w * x2i[k] - 2.0 * cr[k];
                 ti[k] = cimag(c0[k]) - 4.0 * w * x2r[k] - 2.0 * ci[k];
             }
             col_cmv(Rr, Ri, r, tr, ti, x1r, x1i);
-            col_mv_pair(Ct, r, r, r, x1r, x1i, cr, ci);
+            col_mv_pair(Ct, in->rp, in->rp, r, x1r, x1i, cr, ci);
             for (int k = 0; k < r; ++k) {
                 tr[k] = creal(cm[k]) + 2.0 * w * x1i[k] - 2.0 * x2r[k] - cr[k];
                 ti[k] = cimag(cm[k]) - 2.0 * w * x1r[k] - 2.0 * x2i[k] - ci[k];
@@ -2685,8 +2804,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         if (a != 0.0) {   /* the speed moves: (1 - ue) E_j y + ue E_j+1 y, E not formed */
             const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
             if (!Eb) goto done;
-            for (int k = 0; k < n2; ++k) { ca[k] = (1.0 - ue) * y[k]; cb[k] = ue * y[k]; }
-            col_mv(Ea, Eb, n2, n2, n2, ca, cb, y1);   /* transposed (E_at): columns */
+            col_mv(Ea, Eb, 1.0 - ue, ue, n2, n2, n2, y, y1);   /* transposed (E_at): columns */
         } else {
             if (Wm != in->eW || h != in->eh) {   /* E(Wm) = (1 - ue) E_j + ue E_j+1, kept */
                 const double *Ea = E_at(in, hs, je), *Eb = Ea ? E_at(in, hs, je + 1) : NULL;
@@ -2696,7 +2814,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
                 in->eW = Wm;
                 in->eh = h;
             }
-            col_mv(in->Ecur, NULL, n2, n2, n2, y, NULL, y1);   /* Ecur transposed (E_at) */
+            col_mv(in->Ecur, NULL, 1.0, 0.0, n2, n2, n2, y, y1);   /* Ecur transposed (E_at) */
         }
     }
     if (ramp) for (int k = 0; k < r; ++k) y1[k] += p[k];
@@ -2724,23 +2842,30 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         th1 -= TWO_PI * turns;
         if (th1 >= TWO_PI || th1 < 0) th1 = 0.0;
     }
-    if (ss_rows(in, win, W1, a, th1, d1, v1) != RS_OK) goto done;
+    if (ss_rows_at(in, win, W1, a, th1, in->wsd + 2 * (size_t)nrow, in->wsd + 3 * (size_t)nrow,
+                   &d1, &v1) != RS_OK)
+        goto done;
     double *z1 = dst + P_HDR;
-    for (int k = 0; k < r; ++k) {
-        double sd = d1[k], sv = v1[k];
-        const double *srow = in->Srow + (size_t)k * nf;
-        if (!fz)
+    if (fz)
+        for (int k = 0; k < r; ++k) {
+            z1[k] = y1[k] + d1[k];
+            z1[r + k] = y1[r + k] + v1[k];
+        }
+    else
+        for (int k = 0; k < r; ++k) {
+            double sd = d1[k], sv = v1[k];
+            const double *srow = in->Srow + (size_t)k * nf;
             for (int f = 0; f < nf; ++f) { sd += srow[f] * F1[f]; sv += srow[f] * dF[f]; }
-        z1[k] = y1[k] + sd;
-        z1[r + k] = y1[r + k] + sv;
-    }
+            z1[k] = y1[k] + sd;
+            z1[r + k] = y1[r + k] + sv;
+        }
     dst[P_T] = t0 + h;
     dst[P_TH] = th1;
     dst[P_REV] = rev;
     dst[P_KP] = kp;
     dst[P_W] = W1;
     dst[P_A] = a;
-    make_outputs(in, d1, v1, F1, dF, y1, iend, out, th1, kp, rev);
+    make_outputs(in, d1, v1, F1, dF, fz, y1, iend, out, th1, kp, rev);
     rc = RS_OK;
 done:
     return rc;
@@ -2882,6 +3007,26 @@ static void add_noise(rs_instance *in, double *out) {
 static int check_inputs(rs_instance *in, const double *inputs, const double *dinputs) {
     int nin = in->lay.n_in;
     if (!inputs) return fail(in, "inputs: expected %d values, got none", nin);
+    /* x * 0 is 0 for finite x and NaN for NaN and infinities: one test for all of them
+     * (the loop below names the first that is not finite) */
+    double z = 0.0;
+    int i0 = 0;
+#if COL_VEC
+    {
+        vd zv = {0}, x;
+        for (; i0 + VW <= nin; i0 += VW) {
+            VLD(x, inputs + i0);
+            zv += x * 0.0;
+            if (dinputs) {
+                VLD(x, dinputs + i0);
+                zv += x * 0.0;
+            }
+        }
+        for (int l = 0; l < VW; ++l) z += zv[l];
+    }
+#endif
+    for (int i = i0; i < nin; ++i) z += inputs[i] * 0.0 + (dinputs ? dinputs[i] * 0.0 : 0.0);
+    if (z == 0.0) return RS_OK;
     for (int i = 0; i < nin; ++i) {
         if (!isfinite(inputs[i])) return fail(in, "input %d: expected a finite value, got %g", i, inputs[i]);
         if (dinputs && !isfinite(dinputs[i]))
@@ -2937,7 +3082,8 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
         y[k] = z[k] - sd;
         y[r + k] = z[r + k] - sv;
     }
-    make_outputs(in, d, v, F, dF, y, inputs, in->st + in->o_out, 0.0, t0, 0.0);
+    make_outputs(in, d, v, F, dF, all_zero(F, nf) && all_zero(dF, nf), y, inputs,
+                 in->st + in->o_out, 0.0, t0, 0.0);
     memcpy(in->st + in->o_inb, inputs, (size_t)nin * sizeof(double));
     if (dinputs) memcpy(in->st + in->o_slb, dinputs, (size_t)nin * sizeof(double));
     in->st[F_PENDING] = 0;
