@@ -468,6 +468,7 @@ struct rs_instance {
     cplx *wq;                     /* window split: Rf Fu, Rf Ksh B rows (nrow each), Phi^T Fu,
                                      Phi^T Ksh B (r each); Rf = K^-1 - Phi Kr^-1 Phi^T */
     cplx *wsc;
+    double *wsv;                  /* solved steps' split vectors: 16 x rp, pads zero */
     hslot_t hs[N_HSLOTS];
     int hnext;
     /* work */
@@ -522,7 +523,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->wsv); in->wsv = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
@@ -1912,7 +1913,10 @@ static int modal_load(rs_instance *in, double W, double a, cplx *c) {
         interp_rows(A + o2, B + o2, (size_t)nrow, &hw, 3, r, q2);   /* Phi^T M X0_WW, order 3 */
         in->mlW = W;
     }
-    for (int k = 0; k < r; ++k) c[k] = -a * q1[k] - a * a * q2[k];
+    /* c = -a q1 - a^2 q2 on the doubles (real factors; vectorised) */
+    const double *restrict u1 = (const double *)q1, *restrict u2 = (const double *)q2;
+    double *restrict cd = (double *)c, a2 = a * a;
+    for (int k = 0; k < 2 * r; ++k) cd[k] = -a * u1[k] - a2 * u2[k];
     return RS_OK;
 }
 
@@ -1939,16 +1943,22 @@ static int sweep_series(rs_instance *in, double W, double a, const cplx **P) {
         *P = NULL;
         return RS_OK;
     }
-    cplx *p = in->sP + (size_t)sl * 2 * r, iW = I * W;
+    cplx *p = in->sP + (size_t)sl * 2 * r;
     cplx *t1 = in->wsq, *t1w = t1 + r, *t2 = t1 + 2 * r;
     /* tau1 = R Q1 (pole order 3), tau1_W (4), tau2 (4, see POLE_NEAR); each derivative r
      * further */
     interp_rows(sa, sb, (size_t)r, &hw, 3, r, t1);
     interp_rows(sa + r, sb + r, (size_t)r, &hw, 4, r, t1w);
     interp_rows(sa + 3 * r, sb + 3 * r, (size_t)r, &hw, 4, r, t2);
-    for (int k = 0; k < r; ++k) {
-        p[k] = -a * t1[k] - a2 * t2[k];
-        p[r + k] = iW * p[k] - a2 * t1w[k];
+    {   /* p = -a t1 - a^2 t2, p[r..] = i W p - a^2 t1_W, on the doubles (vectorised) */
+        const double *restrict u1 = (const double *)t1, *restrict u2 = (const double *)t2,
+                     *restrict uw = (const double *)t1w;
+        double *restrict pd = (double *)p, *restrict qd = (double *)(p + r);
+        for (int k = 0; k < 2 * r; ++k) pd[k] = -a * u1[k] - a2 * u2[k];
+        for (int k = 0; k < 2 * r; k += 2) {
+            qd[k] = -W * pd[k + 1] - a2 * uw[k];
+            qd[k + 1] = W * pd[k] - a2 * uw[k + 1];
+        }
     }
     in->sW[sl] = W;
     in->sA[sl] = a;
@@ -2287,6 +2297,7 @@ static int setup(rs_instance *in) {
     in->sdn = 0;
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
+    in->wsv = calloc(16 * (size_t)in->rp, sizeof(double));
     in->mlq = malloc((size_t)2 * r * sizeof(cplx));
     {
         size_t nchk = (size_t)r * r;
@@ -2330,7 +2341,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->wbp || !in->Bwp || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->wLUc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->wsv || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->wLUc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -2725,12 +2736,13 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         double thm = th0 + 0.5 * W0 * h + 0.125 * a * h * h, ch = 0.125 * a * h * h;
         cplx em = cos(thm) + I * sin(thm), ec = (cos(ch) + I * sin(ch)) * em;
         cplx sm = cos(0.5 * dl * h) + I * sin(0.5 * dl * h);   /* e^{-i dl s'} at s' = -h/2 */
-        for (int k = 0; k < r; ++k) {
-            cplx bm = cm[k] * ec * sm, b0 = c0[k] * em, bp = cp[k] * ec * conj(sm);
-            cm[k] = b0;                                /* b0 */
-            c0[k] = (bp - bm) / h;                     /* b1 */
-            cp[k] = 2.0 * (bp - 2.0 * b0 + bm) / (h * h); /* b2 */
-        }
+        if (lu)   /* the window: complex b0, b1, b2 in cm, c0, cp; else split, below */
+            for (int k = 0; k < r; ++k) {
+                cplx bm = cm[k] * ec * sm, b0 = c0[k] * em, bp = cp[k] * ec * conj(sm);
+                cm[k] = b0;                                /* b0 */
+                c0[k] = (bp - bm) / h;                     /* b1 */
+                cp[k] = 2.0 * (bp - 2.0 * b0 + bm) / (h * h); /* b2 */
+            }
         double *Ct = in->wCt;   /* transposed */
         for (int k = 0; k < r * in->rp; ++k) Ct[k] = in->CrT[k] + Wm * in->GrT[k];
         double sh = 0.5 * h;
@@ -2755,38 +2767,119 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
              *     x0 = R (b0 - 2 i w x1 - 2 x2 - Ct x1),
              * and its velocity part i w (x0 + x1 s' + x2 s'^2) + x1 + 2 x2 s' (what
              * apply_resolvent's state form gives for these right-hand sides). */
-            double *q = (double *)u;   /* u, P2, P1, P0 and tmp: 24 r doubles free here */
-            double *tr = q, *ti = q + r, *x2r = q + 2 * r, *x2i = q + 3 * r, *x1r = q + 4 * r,
-                   *x1i = q + 5 * r, *x0r = q + 6 * r, *x0i = q + 7 * r, *cr = q + 8 * r,
-                   *ci = cr + in->rp;   /* rp rows each (col_mv_pair below) */
+            /* split vectors of rp rows (wsv; rows r .. rp stay zero: only whole vectors of
+             * zeros are ever written there), VW rows at a time where whole vectors fit */
+            int rp = in->rp, k = 0;
+            double *q = in->wsv;
+            double *tr = q, *ti = q + rp, *x2r = q + 2 * rp, *x2i = q + 3 * rp, *x1r = q + 4 * rp,
+                   *x1i = q + 5 * rp, *x0r = q + 6 * rp, *x0i = q + 7 * rp, *b0r = q + 8 * rp,
+                   *b0i = q + 9 * rp, *b1r = q + 10 * rp, *b1i = q + 11 * rp, *b2r = q + 12 * rp,
+                   *b2i = q + 13 * rp, *cr = q + 14 * rp, *ci = q + 15 * rp;
             const double *Rr = R, *Ri = R + (size_t)r * r;
-            double w = wc;
-            for (int k = 0; k < r; ++k) { tr[k] = creal(cp[k]); ti[k] = cimag(cp[k]); }
-            col_cmv(Rr, Ri, r, tr, ti, x2r, x2i);
-            col_mv_pair(Ct, in->rp, in->rp, r, x2r, x2i, cr, ci);
-            for (int k = 0; k < r; ++k) {
-                tr[k] = creal(c0[k]) + 4.0 * w * x2i[k] - 2.0 * cr[k];
-                ti[k] = cimag(c0[k]) - 4.0 * w * x2r[k] - 2.0 * ci[k];
+            double w = wc, hi = 1.0 / h, h2i = 2.0 / (h * h);
+            double emr = creal(em), emi = cimag(em), ecr = creal(ec), eci = cimag(ec);
+            /* b0 = c(Wm) em, b1 = (bp - bm) / h, b2 = 2 (bp - 2 b0 + bm) / h^2 with bm = c(W0) ec,
+             * bp = c(W1) ec (the carrier is Wm here: sm = 1); T a double or a vector of rows */
+#define SOLVED_B(T, ST, mr, mi, zr, zi, pr, pi, k)                                          \
+            do {                                                                            \
+                T bmr = mr * ecr - mi * eci, bmi = mr * eci + mi * ecr;                     \
+                T b0r_ = zr * emr - zi * emi, b0i_ = zr * emi + zi * emr;                   \
+                T bpr = pr * ecr - pi * eci, bpi = pr * eci + pi * ecr;                     \
+                T b1r_ = (bpr - bmr) * hi, b1i_ = (bpi - bmi) * hi;                         \
+                T b2r_ = (bpr - 2.0 * b0r_ + bmr) * h2i, b2i_ = (bpi - 2.0 * b0i_ + bmi) * h2i; \
+                ST(b0r + (k), b0r_); ST(b0i + (k), b0i_); ST(b1r + (k), b1r_);              \
+                ST(b1i + (k), b1i_); ST(b2r + (k), b2r_); ST(b2i + (k), b2i_);              \
+            } while (0)
+#define ST_D(p, x) (*(p) = (x))
+#if COL_VEC
+#if VW == 4
+            const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
+#else
+            const vlong ev = {0, 2}, od = {1, 3};
+#endif
+            for (; k + VW <= r; k += VW) {   /* de-interleave VW complex numbers: 2 vectors */
+                const double *pm = (const double *)(cm + k), *p0 = (const double *)(c0 + k),
+                             *pp = (const double *)(cp + k);
+                vd a0, a1, mr, mi, zr, zi, pr, pi;
+                VLD(a0, pm); VLD(a1, pm + VW);
+                mr = __builtin_shuffle(a0, a1, ev); mi = __builtin_shuffle(a0, a1, od);
+                VLD(a0, p0); VLD(a1, p0 + VW);
+                zr = __builtin_shuffle(a0, a1, ev); zi = __builtin_shuffle(a0, a1, od);
+                VLD(a0, pp); VLD(a1, pp + VW);
+                pr = __builtin_shuffle(a0, a1, ev); pi = __builtin_shuffle(a0, a1, od);
+                SOLVED_B(vd, VST, mr, mi, zr, zi, pr, pi, k);
+            }
+#endif
+            for (; k < r; ++k)
+                SOLVED_B(double, ST_D, creal(cm[k]), cimag(cm[k]), creal(c0[k]), cimag(c0[k]),
+                         creal(cp[k]), cimag(cp[k]), k);
+#undef SOLVED_B
+            /* t = b1 + 4 i w x2 - 2 Ct x2 and t = b0 + 2 i w x1 - 2 x2 - Ct x1 over all rp rows
+             * (the pads: zeros); SV_T a vector of rows (or a row without GNU C vectors) */
+#if COL_VEC
+#define SV_T vd
+#define SV_W VW
+#define SV_LD(x, p) VLD(x, p)
+#define SV_ST(p, x) VST(p, x)
+#else
+#define SV_T double
+#define SV_W 1
+#define SV_LD(x, p) ((x) = *(p))
+#define SV_ST(p, x) (*(p) = (x))
+#endif
+            col_cmv(Rr, Ri, r, b2r, b2i, x2r, x2i);
+            col_mv_pair(Ct, rp, rp, r, x2r, x2i, cr, ci);
+            for (int j = 0; j < rp; j += SV_W) {
+                SV_T br, bi, xr, xi, gr, gi;
+                SV_LD(br, b1r + j); SV_LD(bi, b1i + j); SV_LD(xr, x2r + j); SV_LD(xi, x2i + j);
+                SV_LD(gr, cr + j); SV_LD(gi, ci + j);
+                SV_T t_r = br + 4.0 * w * xi - 2.0 * gr, t_i = bi - 4.0 * w * xr - 2.0 * gi;
+                SV_ST(tr + j, t_r);
+                SV_ST(ti + j, t_i);
             }
             col_cmv(Rr, Ri, r, tr, ti, x1r, x1i);
-            col_mv_pair(Ct, in->rp, in->rp, r, x1r, x1i, cr, ci);
-            for (int k = 0; k < r; ++k) {
-                tr[k] = creal(cm[k]) + 2.0 * w * x1i[k] - 2.0 * x2r[k] - cr[k];
-                ti[k] = cimag(cm[k]) - 2.0 * w * x1r[k] - 2.0 * x2i[k] - ci[k];
+            col_mv_pair(Ct, rp, rp, r, x1r, x1i, cr, ci);
+            for (int j = 0; j < rp; j += SV_W) {
+                SV_T br, bi, xr, xi, zr, zi, gr, gi;
+                SV_LD(br, b0r + j); SV_LD(bi, b0i + j); SV_LD(xr, x1r + j); SV_LD(xi, x1i + j);
+                SV_LD(zr, x2r + j); SV_LD(zi, x2i + j); SV_LD(gr, cr + j); SV_LD(gi, ci + j);
+                SV_T t_r = br + 2.0 * w * xi - 2.0 * zr - gr, t_i = bi - 2.0 * w * xr - 2.0 * zi - gi;
+                SV_ST(tr + j, t_r);
+                SV_ST(ti + j, t_i);
             }
+#undef SV_T
+#undef SV_W
+#undef SV_LD
+#undef SV_ST
             col_cmv(Rr, Ri, r, tr, ti, x0r, x0i);
             double ebr = creal(eb), ebi = cimag(eb), sh2 = sh * sh;
-            for (int k = 0; k < r; ++k) {
-                /* s' = -sh (the step's start, e^{-i w sh}) and s' = +sh (its end, e^{i w sh}) */
-                double dmr = x0r[k] - x1r[k] * sh + x2r[k] * sh2, dmi = x0i[k] - x1i[k] * sh + x2i[k] * sh2;
-                double dpr = x0r[k] + x1r[k] * sh + x2r[k] * sh2, dpi = x0i[k] + x1i[k] * sh + x2i[k] * sh2;
-                double vmr = -w * dmi + x1r[k] - 2.0 * x2r[k] * sh, vmi = w * dmr + x1i[k] - 2.0 * x2i[k] * sh;
-                double vpr = -w * dpi + x1r[k] + 2.0 * x2r[k] * sh, vpi = w * dpr + x1i[k] + 2.0 * x2i[k] * sh;
-                y[k] -= dmr * ebr - dmi * ebi;
-                y[r + k] -= vmr * ebr - vmi * ebi;
-                ypend[k] = dpr * ebr + dpi * ebi;          /* ef = conj(eb) */
-                ypend[r + k] = vpr * ebr + vpi * ebi;
-            }
+            /* the particular solution at s' = -sh (the step's start, e^{-i w sh}) taken off y,
+             * and at s' = +sh (its end, e^{i w sh}) into ypend */
+#define SOLVED_END(T, LD, ST, k)                                                            \
+            do {                                                                            \
+                T a0r, a0i, a1r, a1i, a2r, a2i, yd, yv;                                     \
+                LD(a0r, x0r + (k)); LD(a0i, x0i + (k)); LD(a1r, x1r + (k));                 \
+                LD(a1i, x1i + (k)); LD(a2r, x2r + (k)); LD(a2i, x2i + (k));                 \
+                T dmr = a0r - a1r * sh + a2r * sh2, dmi = a0i - a1i * sh + a2i * sh2;       \
+                T dpr = a0r + a1r * sh + a2r * sh2, dpi = a0i + a1i * sh + a2i * sh2;       \
+                T vmr = -w * dmi + a1r - 2.0 * a2r * sh, vmi = w * dmr + a1i - 2.0 * a2i * sh; \
+                T vpr = -w * dpi + a1r + 2.0 * a2r * sh, vpi = w * dpr + a1i + 2.0 * a2i * sh; \
+                LD(yd, y + (k)); LD(yv, y + r + (k));                                       \
+                yd -= dmr * ebr - dmi * ebi;                                                \
+                yv -= vmr * ebr - vmi * ebi;                                                \
+                ST(y + (k), yd); ST(y + r + (k), yv);                                       \
+                T ed = dpr * ebr + dpi * ebi, ev_ = vpr * ebr + vpi * ebi; /* ef = conj(eb) */ \
+                ST(ypend + (k), ed); ST(ypend + r + (k), ev_);                              \
+            } while (0)
+#define LD_D(x, p) ((x) = *(p))
+            k = 0;
+#if COL_VEC
+            for (; k + VW <= r; k += VW) SOLVED_END(vd, VLD, VST, k);
+#endif
+            for (; k < r; ++k) SOLVED_END(double, LD_D, ST_D, k);
+#undef SOLVED_END
+#undef LD_D
+#undef ST_D
         }
     }
     /* propagate with E at the mid-step speed, linear between propagator grid points */
