@@ -2591,6 +2591,23 @@ static void eff_force(const rs_instance *in, const double *inp, double *F) {
 
 /* Outputs at the end state: z (2r), steady rows d, v at (W, a, th), forces F, dF, inputs at
  * the end (for base motion), transient y (2r); fz: F and dF all zero (all_zero). */
+/* o = a + s b over n doubles (o may be a or b), VW at a time: short vectors (the step's
+ * 2r, nin, 2nb), where the auto-vectoriser's alias checks and peeling cost more than the
+ * loop. */
+static void vaxpy(double *o, const double *a, double s, const double *b, int n) {
+    int i = 0;
+#if COL_VEC
+    for (; i + VW <= n; i += VW) {
+        vd x, y;
+        VLD(x, a + i);
+        VLD(y, b + i);
+        x += s * y;
+        VST(o + i, x);
+    }
+#endif
+    for (; i < n; ++i) o[i] = a[i] + s * b[i];
+}
+
 /* 1 when x[0..n) are all zero (the static force terms are then skipped: adding exact zeros). */
 static int all_zero(const double *x, int n) {
     for (int i = 0; i < n; ++i) if (x[i] != 0.0) return 0;
@@ -2655,17 +2672,15 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     if (ss_rows_at(in, win, W0, a, th0, in->wsd, in->wsd + nrow, &d, &v) != RS_OK) goto done;
     eff_force(in, inp, F0);
     eff_force(in, din, dF);   /* slopes: the same linear map (speed slot unused) */
-    for (int f = 0; f < nf; ++f) F1[f] = F0[f] + dF[f] * h;
-    for (int i = 0; i < nin; ++i) iend[i] = inp[i] + din[i] * h;
-    int fz = all_zero(F0, nf) && all_zero(dF, nf);   /* no force terms (F1 = 0 too) */
+    vaxpy(F1, F0, h, dF, nf);
+    vaxpy(iend, inp, h, din, nin);
+    int ramp = !all_zero(dF, nf), fz = !ramp && all_zero(F0, nf);   /* fz: F1 = 0 too */
     /* transient at the start */
     const double *z0 = src + P_HDR;
-    if (fz)
-        for (int k = 0; k < r; ++k) {
-            y[k] = z0[k] - d[k];
-            y[r + k] = z0[r + k] - v[k];
-        }
-    else
+    if (fz) {
+        vaxpy(y, z0, -1.0, d, r);
+        vaxpy(y + r, z0 + r, -1.0, v, r);
+    } else
         for (int k = 0; k < r; ++k) {
             double sd = d[k], sv = v[k];
             const double *srow = in->Srow + (size_t)k * nf;
@@ -2675,8 +2690,6 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         }
     /* particular solution of the force ramp: Kr p = -(Phi^T C S + Wm Phi^T G S) dF */
     double *p = in->wG + 2 * in->nodp;  /* r (after make_outputs' q, qd) */
-    int ramp = 0;
-    for (int f = 0; f < nf; ++f) if (dF[f] != 0.0) ramp = 1;
     if (ramp) {
         double *c = p + r;
         for (int k = 0; k < r; ++k) {
@@ -2911,7 +2924,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         }
     }
     if (ramp) for (int k = 0; k < r; ++k) y1[k] += p[k];
-    if (a != 0.0 || win) for (int k = 0; k < n2; ++k) y1[k] += ypend[k];
+    if (a != 0.0 || win) vaxpy(y1, y1, 1.0, ypend, n2);
     /* angle, revolutions, keyphasor */
     double dth = W0 * h + 0.5 * a * h * h, th1 = th0 + dth;
     double rev = src[P_REV], kp = src[P_KP], t0 = src[P_T];
@@ -2939,12 +2952,10 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
                    &d1, &v1) != RS_OK)
         goto done;
     double *z1 = dst + P_HDR;
-    if (fz)
-        for (int k = 0; k < r; ++k) {
-            z1[k] = y1[k] + d1[k];
-            z1[r + k] = y1[r + k] + v1[k];
-        }
-    else
+    if (fz) {
+        vaxpy(z1, y1, 1.0, d1, r);
+        vaxpy(z1 + r, y1 + r, 1.0, v1, r);
+    } else
         for (int k = 0; k < r; ++k) {
             double sd = d1[k], sv = v1[k];
             const double *srow = in->Srow + (size_t)k * nf;
@@ -3264,7 +3275,8 @@ int rs_step(rs_instance *in, double t, double h, const double *inputs, const dou
     /* commit */
     if (dinputs) {
         in->st[F_PENDING] = 0;
-        for (int i = 0; i < nin; ++i) { inb[i] = inputs[i] + dinputs[i] * h; slb[i] = dinputs[i]; }
+        vaxpy(inb, inputs, h, dinputs, nin);
+        memcpy(slb, dinputs, (size_t)nin * sizeof(double));
     } else {
         in->st[F_PENDING] = 1;
         memcpy(base, c1, blk * sizeof(double));
