@@ -102,6 +102,7 @@ struct rs_model {
     double *phi, *omega;                    /* nd x r, r */
     double *shp[8];                         /* 6 x nd each, order of SHAPE_NAMES */
     double *phitm;                          /* r x nd: Phi^T M */
+    double *mphi;                           /* nd x r: M Phi (Phi^T M by columns) */
     int kl;                                 /* half bandwidth of the matrices */
     int nw;                                 /* unresolved critical speeds (rad/s, > 0) */
     double *wins;
@@ -186,7 +187,7 @@ void rs_model_free(rs_model *m) {
     if (!m) return;
     free(m->M); free(m->Ksh); free(m->Csh); free(m->G); free(m->Ka);
     free(m->bnode); free(m->pnode); free(m->bK); free(m->bC);
-    free(m->phi); free(m->omega); free(m->phitm); free(m->wins); free(m->poles);
+    free(m->phi); free(m->omega); free(m->phitm); free(m->mphi); free(m->wins); free(m->poles);
     for (int i = 0; i < 8; ++i) free(m->shp[i]);
     free(m);
 }
@@ -315,6 +316,10 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
                     s += m->phi[i * r + k] * m->M[i * nd + j];
                 m->phitm[k * nd + j] = s;
             }
+        m->mphi = malloc((size_t)r * nd * sizeof(double));
+        if (!m->mphi) { put_err(err, errlen, "out of memory"); goto fail; }
+        for (int k = 0; k < r; ++k)
+            for (int j = 0; j < nd; ++j) m->mphi[j * r + k] = m->phitm[k * nd + j];
     }
     {   /* FNV-1a 64 of the file bytes */
         uint64_t h = 1469598103934665603ull;
@@ -469,6 +474,9 @@ struct rs_instance {
                                      Phi^T Ksh B (r each); Rf = K^-1 - Phi Kr^-1 Phi^T */
     cplx *wsc;
     double *wsv;                  /* solved steps' split vectors: 16 x rp, pads zero */
+    double *wpt;                  /* phit_mv's and rf_rows' work: 2 nd + 2 r + 2 nodp */
+    double *KiT;                  /* nd x nodp: the rows of K^-1 at the output dofs, by
+                                     columns (rf_rows; columns nod .. nodp zero) */
     hslot_t hs[N_HSLOTS];
     int hnext;
     /* work */
@@ -523,7 +531,7 @@ static void free_derived(rs_instance *in) {
     free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
     free(in->PGS); free(in->Krinv); free(in->wk);
     free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->wsv); in->wsv = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
+    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->wsv); in->wsv = NULL; free(in->wpt); in->wpt = NULL; free(in->KiT); in->KiT = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
     in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
     free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
     free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
@@ -660,32 +668,6 @@ static inline cplx cdot(const cplx *u, const cplx *x, int n) {
     s = sr + I * si;
 #endif
     for (; j < n; ++j) s += u[j] * x[j];
-    return s;
-}
-
-/* sum a_j x_j, a real, x complex */
-static inline cplx rcdot(const double *a, const cplx *x, int n) {
-    int j = 0;
-    cplx s = 0;
-#if COL_VEC
-    vd acc = {0}, xv;
-    const double *xd = (const double *)x;
-#if VW == 4
-    for (; j + 1 < n; j += 2) {
-        vd av = {a[j], a[j], a[j + 1], a[j + 1]};
-        VLD(xv, xd + 2 * j);
-        acc += av * xv;
-    }
-    s = (acc[0] + acc[2]) + I * (acc[1] + acc[3]);
-#else
-    for (; j < n; ++j) {
-        VLD(xv, xd + 2 * j);
-        acc += a[j] * xv;
-    }
-    s = acc[0] + I * acc[1];
-#endif
-#endif
-    for (; j < n; ++j) s += a[j] * x[j];
     return s;
 }
 
@@ -1141,25 +1123,35 @@ static int expm(double *a, int n, double *out, double *w1, double *w2, double *w
 static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R);
 static void to_split(const cplx *A, int r, double *out);
 
-/* out[o] = (Rf x) at the output dofs, Rf = K^-1 - Phi Kr^-1 Phi^T (the static high-mode part);
- * x is overwritten.  g, y: r complex work. */
-static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
+/* g = A^T x for A nd x r real row-major (Phi, M Phi), x nd complex, g r complex: A's rows
+ * are A^T's columns, applied to the real and imaginary parts of x at once (col_mv_pair;
+ * work wpt). */
+static void phit_mv(rs_instance *in, const double *A, const cplx *x, cplx *g) {
     const rs_model *m = in->m;
     int nd = m->nd, r = m->r;
-    for (int k = 0; k < r; ++k) {
-        cplx s = 0;
-        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * x[j];
-        g[k] = s;
-    }
+    double *xr = in->wpt, *xi = xr + nd, *gr = xi + nd, *gi = gr + r;
+    for (int j = 0; j < nd; ++j) { xr[j] = creal(x[j]); xi[j] = cimag(x[j]); }
+    col_mv_pair(A, r, r, nd, xr, xi, gr, gi);
+    for (int k = 0; k < r; ++k) g[k] = gr[k] + I * gi[k];
+}
+
+/* out[o] = (Rf x) at the output dofs, Rf = K^-1 - Phi Kr^-1 Phi^T (the static high-mode part).
+ * g, y: r complex work. */
+static void rf_rows(rs_instance *in, const cplx *x, cplx *out, cplx *g, cplx *y) {
+    const rs_model *m = in->m;
+    int nd = m->nd, r = m->r, nodp = in->nodp;
+    phit_mv(in, m->phi, x, g);   /* leaves x split in wpt */
     for (int k = 0; k < r; ++k) {
         cplx s = 0;
         for (int l = 0; l < r; ++l) s += in->Krinv[k * r + l] * g[l];
         y[k] = s;
     }
-    band_solve(in->KLU, nd, m->kl, in->Kpiv, in->KLc, x);
+    /* K^-1 x at the output dofs: the rows of K^-1 there (KiT, by columns) */
+    double *xr = in->wpt, *xi = xr + nd, *kr = xi + nd + 2 * r, *ki = kr + nodp;
+    col_mv_pair(in->KiT, nodp, nodp, nd, xr, xi, kr, ki);
     for (int o = 0; o < in->nod; ++o) {
         int j = in->od[o];
-        cplx s = x[j];
+        cplx s = kr[o] + I * ki[o];
         for (int k = 0; k < r; ++k) s -= m->phi[(size_t)j * r + k] * y[k];
         out[o] = s;
     }
@@ -1169,12 +1161,9 @@ static void rf_rows(rs_instance *in, cplx *x, cplx *out, cplx *g, cplx *y) {
  * M x (band_prods). */
 static void hi_rows(rs_instance *in, const cplx *g, const cplx *mx2, cplx *out) {
     const rs_model *m = in->m;
-    int nd = m->nd;
-    cplx *x = in->wx, *gw = in->wy, *yw = in->wy + m->r;
-    memcpy(x, g, (size_t)nd * sizeof(cplx));
-    rf_rows(in, x, out, gw, yw);
-    memcpy(x, mx2, (size_t)nd * sizeof(cplx));
-    rf_rows(in, x, out + in->nod, gw, yw);
+    cplx *gw = in->wy, *yw = in->wy + m->r;
+    rf_rows(in, g, out, gw, yw);
+    rf_rows(in, mx2, out + in->nod, gw, yw);
 }
 
 /* Offset of the high-mode rows in a table entry (hi_rows: 2 nod, then their derivatives). */
@@ -1304,16 +1293,12 @@ static void sweep_entry(rs_instance *in, double W, const cplx *R, const cplx *RW
 static void sweep_load(rs_instance *in, double W, int n, cplx *const *pn, cplx *const *pn1,
                        cplx *g, cplx *q) {
     const rs_model *m = in->m;
-    int nd = m->nd, r = m->r;
+    int nd = m->nd;
     cplx cm = (2.0 * n + 1.0) * I, cm1 = 2 * I * W;
     for (int i = 0; i < nd; ++i)
         g[i] = (n == 0 ? I * in->Fu[i] : 0.0) + cm * pn[0][i] + (double)n * pn[2][i] +
                cm1 * pn1[0][i] + pn1[1][i] + W * pn1[2][i] + pn[3][i];
-    for (int k = 0; k < r; ++k) {
-        cplx s = 0;
-        for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * g[j];
-        q[k] = s;
-    }
+    phit_mv(in, m->phi, g, q);
 }
 
 static int build_X(rs_instance *in, double W, cplx *rows) {
@@ -1370,7 +1355,7 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
     for (int q = 0; q < 4; ++q) {
         const cplx *x = q < 3 ? in->wv + (size_t)q * nd : x0www;
         cplx *row = rows + (size_t)q * nrow;
-        for (int k = 0; k < r; ++k) row[k] = rcdot(m->phitm + (size_t)k * nd, x, nd);
+        phit_mv(in, m->mphi, x, row);   /* Phi^T M x */
         for (int o = 0; o < in->nod; ++o) row[r + o] = x[in->od[o]];
     }
     /* Q1: with a = W', the moving steady state Re(X0 e^{i th}) leaves the load
@@ -2298,6 +2283,8 @@ static int setup(rs_instance *in) {
     in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
     in->wsq = malloc((size_t)3 * r * sizeof(cplx));
     in->wsv = calloc(16 * (size_t)in->rp, sizeof(double));
+    in->wpt = malloc((2 * (size_t)nd + 2 * (size_t)r + 2 * (size_t)in->nodp) * sizeof(double));
+    in->KiT = calloc((size_t)nd * in->nodp, sizeof(double));
     in->mlq = malloc((size_t)2 * r * sizeof(cplx));
     {
         size_t nchk = (size_t)r * r;
@@ -2341,7 +2328,7 @@ static int setup(rs_instance *in) {
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
         !in->wD || !in->wv || !in->wRc || !in->cX || !in->sdv || !in->wbp || !in->Bwp || !in->Ecur || !in->wsd || !in->wsf ||
-        !in->wsc || !in->wstep || !in->wsq || !in->wsv || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->wLUc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
+        !in->wsc || !in->wstep || !in->wsq || !in->wsv || !in->wpt || !in->KiT || !in->mlq || !in->wchk || !in->pl || !in->wsub || !in->wbase || !in->wq || !in->KLU || !in->KLc || !in->wLc || !in->rLc || !in->wLUc || !in->Kpiv || !in->wCt || !in->CrT || !in->GrT || !in->wRs || !in->wLU || !in->wpiv || !in->wx || !in->wy || !in->piv || !in->wA || !in->wB || !in->wC ||
         !in->wE || !in->wF || !in->wG || !in->X || !in->Xlev || !in->sP)
         return fail(in, "out of memory");
     for (int p = 0; p < np; ++p) {
@@ -2502,6 +2489,24 @@ static int setup(rs_instance *in) {
                         "hold it (an external bearing model alone is not supported yet)",
                         sing ? 0.0 : pmin / pmax);
         cplx *x = in->wv, *y = in->wv + nd;
+        {   /* rows of K^-1 at the output dofs: solves with K^T (the bearings' K need not be
+             * symmetric), its band LU in D (K's is kept in KLU) */
+            for (int i = 0; i < nd; ++i) {
+                int j0 = i - kl > 0 ? i - kl : 0, j1 = i + 2 * kl < nd - 1 ? i + 2 * kl : nd - 1;
+                for (int j = j0; j <= j1; ++j)
+                    D[(size_t)i * nd + j] = j - i > kl ? 0 : in->Kt[(size_t)j * nd + i];
+            }
+            if (band_lu(D, nd, kl, in->piv, in->wLc))
+                return fail(in, "stiffness singular: the rotor is not supported statically");
+            for (int o = 0; o < in->nod; ++o) {
+                for (int i = 0; i < nd; ++i) x[i] = 0;
+                x[in->od[o]] = 1.0;
+                band_solve(D, nd, kl, in->piv, in->wLc, x);
+                for (int j = 0; j < nd; ++j) in->KiT[(size_t)j * in->nodp + o] = creal(x[j]);
+            }
+            memcpy(D, in->KLU, (size_t)nd * nd * sizeof(cplx));   /* K's LU again */
+            memcpy(in->piv, in->Kpiv, (size_t)nd * sizeof(int));
+        }
         for (int f = 0; f < nf; ++f) {
             for (int i = 0; i < nd; ++i) x[i] = 0;
             x[4 * (m->bnode[f / 2] - 1) + (f % 2)] = 1.0;
