@@ -87,8 +87,8 @@ def test_win64_under_wine_runs_the_same_two_codes(model_file, tmp_path):
     CPU has AVX2 and FMA, and each of its two codes gives what the same code gives on Linux
     to rounding (another libm, and in the AVX2 copy another compiler's choice of which
     products to fuse into FMAs): the checksum, a sum of signed outputs that largely cancel,
-    within 1e-12 of the sum of their magnitudes (measured 1.2e-16 for both codes on the
-    current step, 0 at 2a107b9; 7.9e-14 for the AVX2 copy at 639ead5)."""
+    within 1e-12 of the sum of their magnitudes (measured 0 for both codes on the current
+    step, 1.2e-16 at aa8dafb; 7.9e-14 for the AVX2 copy at 639ead5)."""
     import shutil
 
     import native_support as ns
