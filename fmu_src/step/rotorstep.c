@@ -503,6 +503,20 @@ static int fail(rs_instance *in, const char *fmt, ...) {
     return RS_ERROR;
 }
 
+/* Every step size's propagators (built again as the steps ask). */
+static void free_propagators(rs_instance *in) {
+    for (int s = 0; s < N_HSLOTS; ++s) {
+        if (in->hs[s].E) {
+            for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
+            free(in->hs[s].E);
+        }
+        in->hs[s].E = NULL;
+        in->hs[s].h = 0.0;
+    }
+    in->hnext = 0;
+    in->eW = in->eh = NAN;
+}
+
 static void free_tables(rs_instance *in) {
     in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
     in->piv_c.WA = in->piv_c.WB = NAN;
@@ -513,15 +527,7 @@ static void free_tables(rs_instance *in) {
     }
     free(in->Xlev);
     in->Xlev = NULL;
-    for (int s = 0; s < N_HSLOTS; ++s) {
-        if (in->hs[s].E) {
-            for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
-            free(in->hs[s].E);
-        }
-        in->hs[s].E = NULL;
-        in->hs[s].h = 0.0;
-    }
-    in->hnext = 0;
+    free_propagators(in);
 }
 
 static void free_derived(rs_instance *in) {
@@ -616,8 +622,25 @@ typedef long long vlong __attribute__((vector_size(8 * VW)));   /* shuffle masks
 #else
 #define SWAP_PAIRS {1, 0}
 #endif
+/* the masks that take the even and the odd lanes of two vectors (real and imaginary parts of
+ * VW interleaved complex numbers) */
+#if VW == 4
+#define EVEN_LANES {0, 2, 4, 6}
+#define ODD_LANES {1, 3, 5, 7}
+#else
+#define EVEN_LANES {0, 2}
+#define ODD_LANES {1, 3}
+#endif
 #define VLD(v, p) memcpy(&(v), (p), sizeof(vd))
 #define VST(p, v) memcpy((p), &(v), sizeof(vd))
+/* (Re e, -Im e, Re e, ...): x * re_lanes(e) holds Re(x e) as its even minus odd lanes */
+static inline vd re_lanes(cplx e) {
+#if VW == 4
+    return (vd){creal(e), -cimag(e), creal(e), -cimag(e)};
+#else
+    return (vd){creal(e), -cimag(e)};
+#endif
+}
 #define COL_VEC 1
 #else
 #define COL_VEC 0
@@ -1726,15 +1749,8 @@ static void re_rows(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, int n,
                     double *v) {
     int k = 0;
 #if COL_VEC
-#if VW == 4
-    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
-    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)},
-             cf = {creal(f), -cimag(f), creal(f), -cimag(f)},
-             cg = {creal(g), -cimag(g), creal(g), -cimag(g)};
-#else
-    const vlong ev = {0, 2}, od = {1, 3};
-    const vd ce = {creal(e), -cimag(e)}, cf = {creal(f), -cimag(f)}, cg = {creal(g), -cimag(g)};
-#endif
+    const vlong ev = EVEN_LANES, od = ODD_LANES;
+    const vd ce = re_lanes(e), cf = re_lanes(f), cg = re_lanes(g);
     const double *xd = (const double *)x, *yd = (const double *)y;
     for (; k + VW <= n; k += VW) {   /* VW rows: two vectors of each array */
         vd x0, x1, y0, y1;
@@ -1759,13 +1775,8 @@ static void re_rows(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, int n,
 static void re_mul(const cplx *x, cplx e, int n, int add, double *y) {
     int i = 0;
 #if COL_VEC
-#if VW == 4
-    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
-    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)};
-#else
-    const vlong ev = {0, 2}, od = {1, 3};
-    const vd ce = {creal(e), -cimag(e)};
-#endif
+    const vlong ev = EVEN_LANES, od = ODD_LANES;
+    const vd ce = re_lanes(e);
     const double *xd = (const double *)x;
     for (; i + VW <= n; i += VW) {
         vd x0, x1, yv;
@@ -1788,17 +1799,8 @@ static void re_rows_add(const cplx *x, const cplx *y, cplx e, cplx f, cplx g, cp
                         double *d, double *v) {
     int i = 0;
 #if COL_VEC
-#if VW == 4
-    const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
-    const vd ce = {creal(e), -cimag(e), creal(e), -cimag(e)},
-             cf = {creal(f), -cimag(f), creal(f), -cimag(f)},
-             cg = {creal(g), -cimag(g), creal(g), -cimag(g)},
-             ck = {creal(k), -cimag(k), creal(k), -cimag(k)};
-#else
-    const vlong ev = {0, 2}, od = {1, 3};
-    const vd ce = {creal(e), -cimag(e)}, cf = {creal(f), -cimag(f)}, cg = {creal(g), -cimag(g)},
-             ck = {creal(k), -cimag(k)};
-#endif
+    const vlong ev = EVEN_LANES, od = ODD_LANES;
+    const vd ce = re_lanes(e), cf = re_lanes(f), cg = re_lanes(g), ck = re_lanes(k);
     const double *xd = (const double *)x, *yd = (const double *)y;
     for (; i + VW <= n; i += VW) {
         vd x0, x1, y0, y1, dv, vv;
@@ -2810,11 +2812,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
             } while (0)
 #define ST_D(p, x) (*(p) = (x))
 #if COL_VEC
-#if VW == 4
-            const vlong ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
-#else
-            const vlong ev = {0, 2}, od = {1, 3};
-#endif
+            const vlong ev = EVEN_LANES, od = ODD_LANES;
             for (; k + VW <= r; k += VW) {   /* de-interleave VW complex numbers: 2 vectors */
                 const double *pm = (const double *)(cm + k), *p0 = (const double *)(c0 + k),
                              *pp = (const double *)(cp + k);
@@ -3321,18 +3319,8 @@ int rs_propagator_fill(const rs_instance *in, double h) {
 
 int rs_set_propagator_fill(rs_instance *in, int on) {
     if (!in) return RS_ERROR;
-    if ((on != 0) != in->pfill) {   /* the propagators built so far belong to the other rule */
-        for (int s = 0; s < N_HSLOTS; ++s) {
-            if (in->hs[s].E) {
-                for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
-                free(in->hs[s].E);
-            }
-            in->hs[s].E = NULL;
-            in->hs[s].h = 0.0;
-        }
-        in->hnext = 0;
-        in->eW = in->eh = NAN;
-    }
+    if ((on != 0) != in->pfill)   /* the propagators built so far belong to the other rule */
+        free_propagators(in);
     in->pfill = on != 0;
     return RS_OK;
 }
