@@ -644,7 +644,7 @@ def test_propagator_fill_errs_far_below_the_linear_interpolation(system, model_f
     assert worst_fill <= 0.01 * worst_lin, (f, worst_fill, worst_lin)
 
 
-def test_propagator_fill_leaves_the_run_up_unchanged_with_an_eighth_of_the_exponentials(
+def test_propagator_fill_leaves_the_run_up_unchanged_with_a_sixth_of_the_exponentials(
         model_file, library):
     """The same run-up (5 -> 180 Hz in 3.5 s, 1 ms, from fresh instances) with the
     propagator grid filled between exponentials and with an exponential at every grid point

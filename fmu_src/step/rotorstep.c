@@ -1147,8 +1147,9 @@ static int reduced_resolvent(rs_instance *in, double w, double Wg, cplx *R);
 static void to_split(const cplx *A, int r, double *out);
 
 /* g = A^T x for A nd x r real row-major (Phi, M Phi), x nd complex, g r complex: A's rows
- * are A^T's columns, applied to the real and imaginary parts of x at once (col_mv_pair;
- * work wpt). */
+ * are A^T's columns, applied to the real and imaginary parts of x at once (col_mv_pair).
+ * Work wpt: x split (2 nd), then A^T x split (2 r); rf_rows reads the split x after it and
+ * uses the 2 nodp doubles after those. */
 static void phit_mv(rs_instance *in, const double *A, const cplx *x, cplx *g) {
     const rs_model *m = in->m;
     int nd = m->nd, r = m->r;
@@ -1878,15 +1879,6 @@ static int steady_rows(rs_instance *in, double W, double a, double th, const dou
     return RS_OK;
 }
 
-/* steady_rows copied into d, v (nrow each). */
-static int steady(rs_instance *in, double W, double a, double th, double *d, double *v) {
-    const double *sd, *sv;
-    if (steady_rows(in, W, a, th, &sd, &sv) != RS_OK) return RS_ERROR;
-    memcpy(d, sd, (size_t)in->nrow * sizeof(double));
-    memcpy(v, sv, (size_t)in->nrow * sizeof(double));
-    return RS_OK;
-}
-
 /* Modal load envelope c(W) = -a Q1(W) - a^2 Phi^T M X0_WW(W) (r complex; cubic Hermite). */
 static int modal_load(rs_instance *in, double W, double a, cplx *c) {
     int r = in->m->r, nrow = in->nrow;
@@ -2030,14 +2022,9 @@ static void steady_window(rs_instance *in, double W, double a, double th, double
     }
 }
 
-static int ss_rows(rs_instance *in, int win, double W, double a, double th, double *d, double *v) {
-    if (win) { steady_window(in, W, a, th, d, v); return RS_OK; }
-    return steady(in, W, a, th, d, v);
-}
-
-/* ss_rows by pointers: *dp, *vp are steady_rows' (valid until its second call after this
- * one), or in a window d, v filled. */
-static int ss_rows_at(rs_instance *in, int win, double W, double a, double th, double *d,
+/* Steady rows at (W, a, th): *dp, *vp are steady_rows' (valid until its second call after
+ * this one), or, in a window of an unresolved critical, steady_window's filled into d, v. */
+static inline int ss_rows_at(rs_instance *in, int win, double W, double a, double th, double *d,
                       double *v, const double **dp, const double **vp) {
     if (win) {
         steady_window(in, W, a, th, d, v);
@@ -2545,11 +2532,7 @@ static int setup(rs_instance *in) {
             cplx *rows = in->wq + (size_t)q * nrow, *g = in->wq + 2 * (size_t)nrow + (size_t)q * r;
             memcpy(x, src, (size_t)nd * sizeof(cplx));
             band_solve(in->wD, nd, kl, in->piv, in->KLc, x);  /* K^-1 x */
-            for (int k = 0; k < r; ++k) {                     /* Phi^T x */
-                cplx s = 0;
-                for (int j = 0; j < nd; ++j) s += m->phi[(size_t)j * r + k] * src[j];
-                g[k] = s;
-            }
+            phit_mv(in, m->phi, src, g);                      /* Phi^T x */
             for (int k = 0; k < r; ++k) {                     /* Kr^-1 Phi^T x */
                 cplx s = 0;
                 for (int l = 0; l < r; ++l) s += in->Krinv[k * r + l] * g[l];
@@ -2560,11 +2543,7 @@ static int setup(rs_instance *in) {
                 for (int k = 0; k < r; ++k) s += m->phi[(size_t)j * r + k] * y[k];
                 x[j] -= s;
             }
-            for (int k = 0; k < r; ++k) {
-                cplx s = 0;
-                for (int j = 0; j < nd; ++j) s += m->phitm[(size_t)k * nd + j] * x[j];
-                rows[k] = s;
-            }
+            phit_mv(in, m->mphi, x, rows);                    /* Phi^T M Rf x */
             for (int o = 0; o < in->nod; ++o) rows[r + o] = x[in->od[o]];
         }
     }
@@ -2596,8 +2575,6 @@ static void eff_force(const rs_instance *in, const double *inp, double *F) {
     }
 }
 
-/* Outputs at the end state: z (2r), steady rows d, v at (W, a, th), forces F, dF, inputs at
- * the end (for base motion), transient y (2r); fz: F and dF all zero (all_zero). */
 /* o = a + s b over n doubles (o may be a or b), VW at a time: short vectors (the step's
  * 2r, nin, 2nb), where the auto-vectoriser's alias checks and peeling cost more than the
  * loop. */
@@ -2621,6 +2598,8 @@ static int all_zero(const double *x, int n) {
     return 1;
 }
 
+/* Outputs at the end state: z (2r), steady rows d, v at (W, a, th), forces F, dF, inputs at
+ * the end (for base motion), transient y (2r); fz: F and dF all zero (all_zero). */
 static void make_outputs(rs_instance *in, const double *d, const double *v, const double *F,
                          const double *dF, int fz, const double *y, const double *inp_end,
                          double *out, double th, double kp, double rev) {
@@ -3160,9 +3139,9 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     /* the synchronous steady state at the initial speed (no acceleration term) */
     double a = 0.0;
     int steady_start = in->par[26] != 0;
-    double *d = malloc((size_t)2 * nrow * sizeof(double)), *v = d ? d + nrow : NULL;
+    const double *d, *v;   /* steady rows (steady_rows; in a window filled into wsd) */
     double *F = malloc((size_t)(2 * nf + 2 * r + 1) * sizeof(double));
-    if (!d || !F) { free(d); free(F); return fail(in, "out of memory"); }
+    if (!F) return fail(in, "out of memory");
     double *dF = F + nf, *y = F + 2 * nf;
     eff_force(in, inputs, F);
     if (dinputs) eff_force(in, dinputs, dF); else for (int f = 0; f < nf; ++f) dF[f] = 0;
@@ -3170,7 +3149,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     /* the full model's steady state (also inside a window of an unresolved critical, where
      * the steps carry it in the modes) */
     double Ws = steady_start ? inputs[0] : 0.0;
-    if (steady(in, Ws, 0.0, 0.0, d, v) != RS_OK) goto out;
+    if (steady_rows(in, Ws, 0.0, 0.0, &d, &v) != RS_OK) goto out;
     cur[P_T] = t0; cur[P_TH] = 0; cur[P_REV] = 0; cur[P_KP] = t0; cur[P_W] = inputs[0]; cur[P_A] = a;
     double *z = cur + P_HDR;
     for (int k = 0; k < r; ++k) {
@@ -3181,7 +3160,9 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
         z[r + k] = sv;
     }
     /* outputs: transient y = z - steady(W0, a, 0) - static */
-    if (ss_rows(in, in_window(in, inputs[0], inputs[0]), inputs[0], a, 0.0, d, v) != RS_OK) goto out;
+    if (ss_rows_at(in, in_window(in, inputs[0], inputs[0]), inputs[0], a, 0.0, in->wsd,
+                   in->wsd + nrow, &d, &v) != RS_OK)
+        goto out;
     for (int k = 0; k < r; ++k) {
         double sd = d[k], sv = v[k];
         const double *srow = in->Srow + (size_t)k * nf;
@@ -3198,7 +3179,6 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     in->initialized = 1;
     rc = RS_OK;
 out:
-    free(d);
     free(F);
     return rc;
 }
