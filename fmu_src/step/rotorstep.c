@@ -37,6 +37,36 @@
 
 typedef double complex cplx;
 
+/* ---- memory: every array of the step starts on a 64-byte boundary ----
+ * glibc's and msvcrt's malloc align to 16 bytes only: an array at 16 mod 32 makes every
+ * other 32-byte AVX2 load straddle a cache line (measured on the default rotor: the run-up
+ * step 1038 -> 917 ns, median of 9 interleaved rsbench pairs, with the same instructions).
+ * rs_alloc keeps malloc's pointer just below the aligned block; rs_dealloc frees it.  Both
+ * copies of this file (rotorstep_avx2.c) lay the blocks out alike, so either frees what the
+ * other allocated. */
+#define RS_ALIGN 64
+
+static void *rs_alloc(size_t n) {
+    if (n > SIZE_MAX - RS_ALIGN - sizeof(void *)) return NULL;
+    unsigned char *raw = malloc(n + RS_ALIGN + sizeof(void *));
+    if (!raw) return NULL;
+    uintptr_t at = ((uintptr_t)(raw + sizeof(void *)) + RS_ALIGN - 1) & ~(uintptr_t)(RS_ALIGN - 1);
+    ((void **)at)[-1] = raw;
+    return (void *)at;
+}
+
+/* rs_alloc of n zeroed elements of `size` bytes (NULL on overflow, as calloc) */
+static void *rs_zalloc(size_t n, size_t size) {
+    if (size && n > SIZE_MAX / size) return NULL;
+    void *p = rs_alloc(n * size);
+    if (p) memset(p, 0, n * size);
+    return p;
+}
+
+static void rs_dealloc(void *p) {
+    if (p) free(((void **)p)[-1]);
+}
+
 /* The AVX2 copy of this file (rotorstep_avx2.c): rs_init and rs_step go there when rs_isa()
  * says so.  Not in the copy itself, nor where it is not built. */
 #if !defined(RS_ISA_COPY) && defined(__GNUC__) && defined(__x86_64__)
@@ -163,7 +193,7 @@ static double *get_f(const arr_t *a, int n, const char *name, int ndim, const ui
         }
         count *= (size_t)dims[d];
     }
-    double *out = malloc((count ? count : 1) * sizeof(double));
+    double *out = rs_alloc((count ? count : 1) * sizeof(double));
     if (!out) { put_err(err, errlen, "out of memory"); return NULL; }
     memcpy(out, x->data, count * sizeof(double)); /* little-endian host assumed (x86-64) */
     return out;
@@ -177,7 +207,7 @@ static int *get_i(const arr_t *a, int n, const char *name, uint64_t len, char *e
                 (unsigned long long)len);
         return NULL;
     }
-    int *out = malloc((len ? len : 1) * sizeof(int));
+    int *out = rs_alloc((len ? len : 1) * sizeof(int));
     if (!out) { put_err(err, errlen, "out of memory"); return NULL; }
     for (uint64_t i = 0; i < len; ++i) out[i] = (int)(int64_t)rd64(x->data + 8 * i);
     return out;
@@ -185,11 +215,11 @@ static int *get_i(const arr_t *a, int n, const char *name, uint64_t len, char *e
 
 void rs_model_free(rs_model *m) {
     if (!m) return;
-    free(m->M); free(m->Ksh); free(m->Csh); free(m->G); free(m->Ka);
-    free(m->bnode); free(m->pnode); free(m->bK); free(m->bC);
-    free(m->phi); free(m->omega); free(m->phitm); free(m->mphi); free(m->wins); free(m->poles);
-    for (int i = 0; i < 8; ++i) free(m->shp[i]);
-    free(m);
+    rs_dealloc(m->M); rs_dealloc(m->Ksh); rs_dealloc(m->Csh); rs_dealloc(m->G); rs_dealloc(m->Ka);
+    rs_dealloc(m->bnode); rs_dealloc(m->pnode); rs_dealloc(m->bK); rs_dealloc(m->bC);
+    rs_dealloc(m->phi); rs_dealloc(m->omega); rs_dealloc(m->phitm); rs_dealloc(m->mphi); rs_dealloc(m->wins); rs_dealloc(m->poles);
+    for (int i = 0; i < 8; ++i) rs_dealloc(m->shp[i]);
+    rs_dealloc(m);
 }
 
 rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t errlen) {
@@ -201,7 +231,7 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
     }
     uint32_t n = rd32(p + 8);
     if (n > 4096) { put_err(err, errlen, "model file: %u arrays, expected at most 4096", n); return NULL; }
-    arr_t *arrs = calloc(n ? n : 1, sizeof(arr_t));
+    arr_t *arrs = rs_zalloc(n ? n : 1, sizeof(arr_t));
     if (!arrs) { put_err(err, errlen, "out of memory"); return NULL; }
     const unsigned char *q = p + 12;
     for (uint32_t i = 0; i < n; ++i) {
@@ -216,7 +246,7 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
         arrs[i].ndim = q[1];
         q += 4;
         if (arrs[i].ndim > 3 || (arrs[i].kind != 'f' && arrs[i].kind != 'i')) {
-            free(arrs);
+            rs_dealloc(arrs);
             put_err(err, errlen, "model file: array %u: bad kind or dimension count", i);
             return NULL;
         }
@@ -231,12 +261,12 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
         arrs[i].data = q;
         q += 8 * count;
     }
-    rs_model *m = calloc(1, sizeof(rs_model));
-    if (!m) { free(arrs); put_err(err, errlen, "out of memory"); return NULL; }
+    rs_model *m = rs_zalloc(1, sizeof(rs_model));
+    if (!m) { rs_dealloc(arrs); put_err(err, errlen, "out of memory"); return NULL; }
     int *cnt = get_i(arrs, (int)n, "counts", 6, err, errlen);
     if (!cnt) goto fail;
     m->nd = cnt[0]; m->nn = cnt[1]; m->np = cnt[2]; m->nb = cnt[3]; m->r = cnt[4]; m->nu = cnt[5];
-    free(cnt);
+    rs_dealloc(cnt);
     if (m->nd != 4 * m->nn || m->nd <= 0 || m->r <= 0 || m->r > m->nd || m->np < 0 ||
         m->nb < 0 || m->nu < 0 || m->nu > 64) {
         put_err(err, errlen, "model file: counts (ndof %d, nodes %d, probes %d, bearings %d, "
@@ -250,7 +280,7 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
         double *opt = get_f(arrs, (int)n, "options", 1, d5, err, errlen);
         if (!opt) goto fail;
         m->cutoff_hz = opt[0]; m->dW = opt[1]; m->dWe = opt[2]; m->Wmax = opt[3]; m->sdr = opt[4];
-        free(opt);
+        rs_dealloc(opt);
         if (!(m->dW > 0 && m->dWe > 0 && m->Wmax > 0 && isfinite(m->Wmax))) {
             put_err(err, errlen, "model file: options: speed steps and max_speed must be > 0");
             goto fail;
@@ -307,7 +337,7 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
                 for (int j = 0; j < nd; ++j)
                     if (mats[t][i * nd + j] != 0.0 && abs(i - j) > kl) kl = abs(i - j);
         m->kl = kl;
-        m->phitm = calloc((size_t)r * nd, sizeof(double));
+        m->phitm = rs_zalloc((size_t)r * nd, sizeof(double));
         if (!m->phitm) { put_err(err, errlen, "out of memory"); goto fail; }
         for (int k = 0; k < r; ++k)
             for (int j = 0; j < nd; ++j) {
@@ -316,7 +346,7 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
                     s += m->phi[i * r + k] * m->M[i * nd + j];
                 m->phitm[k * nd + j] = s;
             }
-        m->mphi = malloc((size_t)r * nd * sizeof(double));
+        m->mphi = rs_alloc((size_t)r * nd * sizeof(double));
         if (!m->mphi) { put_err(err, errlen, "out of memory"); goto fail; }
         for (int k = 0; k < r; ++k)
             for (int j = 0; j < nd; ++j) m->mphi[j * r + k] = m->phitm[k * nd + j];
@@ -326,14 +356,14 @@ rs_model *rs_model_from_memory(const void *data, size_t size, char *err, size_t 
         for (size_t i = 0; i < size; ++i) { h ^= p[i]; h *= 1099511628211ull; }
         snprintf(m->hash, sizeof m->hash, "%016llx", (unsigned long long)h);
     }
-    free(arrs);
+    rs_dealloc(arrs);
     return m;
 trunc:
-    free(arrs);
+    rs_dealloc(arrs);
     put_err(err, errlen, "model file: truncated (%zu bytes)", size);
     return NULL;
 fail:
-    free(arrs);
+    rs_dealloc(arrs);
     rs_model_free(m);
     return NULL;
 }
@@ -345,7 +375,7 @@ rs_model *rs_model_load(const char *path, char *err, size_t errlen) {
     long sz = ftell(f);
     fseek(f, 0, SEEK_SET);
     if (sz <= 0) { fclose(f); put_err(err, errlen, "model file '%s': empty", path); return NULL; }
-    void *buf = malloc((size_t)sz);
+    void *buf = rs_alloc((size_t)sz);
     if (!buf) { fclose(f); put_err(err, errlen, "out of memory"); return NULL; }
     size_t got = fread(buf, 1, (size_t)sz, f);
     fclose(f);
@@ -356,7 +386,7 @@ rs_model *rs_model_load(const char *path, char *err, size_t errlen) {
         m = rs_model_from_memory(buf, (size_t)sz, e2, sizeof e2);
         if (!m) put_err(err, errlen, "%s: %s", path, e2);
     }
-    free(buf);
+    rs_dealloc(buf);
     return m;
 }
 
@@ -507,8 +537,8 @@ static int fail(rs_instance *in, const char *fmt, ...) {
 static void free_propagators(rs_instance *in) {
     for (int s = 0; s < N_HSLOTS; ++s) {
         if (in->hs[s].E) {
-            for (int j = 0; j <= 2 * in->Je; ++j) free(in->hs[s].E[j]);
-            free(in->hs[s].E);
+            for (int j = 0; j <= 2 * in->Je; ++j) rs_dealloc(in->hs[s].E[j]);
+            rs_dealloc(in->hs[s].E);
         }
         in->hs[s].E = NULL;
         in->hs[s].h = 0.0;
@@ -521,32 +551,32 @@ static void free_tables(rs_instance *in) {
     in->hcW[0] = in->hcW[1] = in->hcW[2] = NAN;
     in->piv_c.WA = in->piv_c.WB = NAN;
     if (in->X) {
-        for (int j = 0; j <= 2 * in->J; ++j) free(in->X[j]);
-        free(in->X);
+        for (int j = 0; j <= 2 * in->J; ++j) rs_dealloc(in->X[j]);
+        rs_dealloc(in->X);
         in->X = NULL;
     }
-    free(in->Xlev);
+    rs_dealloc(in->Xlev);
     in->Xlev = NULL;
     free_propagators(in);
 }
 
 static void free_derived(rs_instance *in) {
     free_tables(in);
-    free(in->od); free(in->Kb); free(in->Cb); free(in->Fu); free(in->Bw); free(in->Kt);
-    free(in->PhT); in->PhT = NULL;
-    free(in->Ct); free(in->Kr); free(in->Cr); free(in->Gr); free(in->Srow); free(in->PCS);
-    free(in->PGS); free(in->Krinv); free(in->wk);
-    free(in->wD); free(in->wv); free(in->wRc); in->wRc = NULL;
-    free(in->cX); in->cX = NULL; free(in->sdv); in->sdv = NULL; free(in->wbp); in->wbp = NULL; free(in->Bwp); in->Bwp = NULL; free(in->wsq); in->wsq = NULL; free(in->wsv); in->wsv = NULL; free(in->wpt); in->wpt = NULL; free(in->KiT); in->KiT = NULL; free(in->mlq); in->mlq = NULL; free(in->wchk); in->wchk = NULL; free(in->pl); in->pl = NULL;
-    in->npl = 0; free(in->Ecur); in->Ecur = NULL; free(in->sP); in->sP = NULL;
-    free(in->wsd); free(in->wsf); free(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
-    free(in->wstep); free(in->wsub); free(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
-    free(in->wq); in->wq = NULL;
-    free(in->KLU); in->KLU = NULL; free(in->KLc); free(in->wLc); free(in->rLc); free(in->wLUc); in->KLc = in->wLc = in->rLc = in->wLUc = NULL; free(in->Kpiv); in->Kpiv = NULL;
-    free(in->wCt); in->wCt = NULL; free(in->CrT); free(in->GrT); free(in->wRs);
+    rs_dealloc(in->od); rs_dealloc(in->Kb); rs_dealloc(in->Cb); rs_dealloc(in->Fu); rs_dealloc(in->Bw); rs_dealloc(in->Kt);
+    rs_dealloc(in->PhT); in->PhT = NULL;
+    rs_dealloc(in->Ct); rs_dealloc(in->Kr); rs_dealloc(in->Cr); rs_dealloc(in->Gr); rs_dealloc(in->Srow); rs_dealloc(in->PCS);
+    rs_dealloc(in->PGS); rs_dealloc(in->Krinv); rs_dealloc(in->wk);
+    rs_dealloc(in->wD); rs_dealloc(in->wv); rs_dealloc(in->wRc); in->wRc = NULL;
+    rs_dealloc(in->cX); in->cX = NULL; rs_dealloc(in->sdv); in->sdv = NULL; rs_dealloc(in->wbp); in->wbp = NULL; rs_dealloc(in->Bwp); in->Bwp = NULL; rs_dealloc(in->wsq); in->wsq = NULL; rs_dealloc(in->wsv); in->wsv = NULL; rs_dealloc(in->wpt); in->wpt = NULL; rs_dealloc(in->KiT); in->KiT = NULL; rs_dealloc(in->mlq); in->mlq = NULL; rs_dealloc(in->wchk); in->wchk = NULL; rs_dealloc(in->pl); in->pl = NULL;
+    in->npl = 0; rs_dealloc(in->Ecur); in->Ecur = NULL; rs_dealloc(in->sP); in->sP = NULL;
+    rs_dealloc(in->wsd); rs_dealloc(in->wsf); rs_dealloc(in->wsc); in->wsd = in->wsf = NULL; in->wsc = NULL;
+    rs_dealloc(in->wstep); rs_dealloc(in->wsub); rs_dealloc(in->wbase); in->wstep = in->wsub = in->wbase = NULL;
+    rs_dealloc(in->wq); in->wq = NULL;
+    rs_dealloc(in->KLU); in->KLU = NULL; rs_dealloc(in->KLc); rs_dealloc(in->wLc); rs_dealloc(in->rLc); rs_dealloc(in->wLUc); in->KLc = in->wLc = in->rLc = in->wLUc = NULL; rs_dealloc(in->Kpiv); in->Kpiv = NULL;
+    rs_dealloc(in->wCt); in->wCt = NULL; rs_dealloc(in->CrT); rs_dealloc(in->GrT); rs_dealloc(in->wRs);
     in->CrT = in->GrT = in->wRs = NULL;
-    free(in->wLU); in->wLU = NULL; free(in->wpiv); in->wpiv = NULL; free(in->wx); free(in->wy); free(in->piv);
-    free(in->wA); free(in->wB); free(in->wC); free(in->wE); free(in->wF); free(in->wG);
+    rs_dealloc(in->wLU); in->wLU = NULL; rs_dealloc(in->wpiv); in->wpiv = NULL; rs_dealloc(in->wx); rs_dealloc(in->wy); rs_dealloc(in->piv);
+    rs_dealloc(in->wA); rs_dealloc(in->wB); rs_dealloc(in->wC); rs_dealloc(in->wE); rs_dealloc(in->wF); rs_dealloc(in->wG);
     in->od = NULL; in->Kb = in->Cb = NULL; in->Fu = in->Bw = NULL; in->Kt = in->Ct = NULL;
     in->Kr = in->Cr = in->Gr = in->Srow = in->PCS = in->PGS = in->Krinv = in->wk = NULL;
     in->wD = in->wv = in->wx = in->wy = NULL; in->piv = NULL;
@@ -555,11 +585,11 @@ static void free_derived(rs_instance *in) {
 
 rs_instance *rs_new(const rs_model *m, char *err, size_t errlen) {
     if (!m) { put_err(err, errlen, "rs_new: no model"); return NULL; }
-    rs_instance *in = calloc(1, sizeof(rs_instance));
+    rs_instance *in = rs_zalloc(1, sizeof(rs_instance));
     if (!in) { put_err(err, errlen, "out of memory"); return NULL; }
     in->m = m;
     in->lay = rs_layout(m);
-    in->par = calloc((size_t)in->lay.n_par, sizeof(double));
+    in->par = rs_zalloc((size_t)in->lay.n_par, sizeof(double));
     in->par[26] = 1.0; /* start_steady */
     in->series = 1;
     in->pfill = 1;
@@ -570,18 +600,18 @@ rs_instance *rs_new(const rs_model *m, char *err, size_t errlen) {
     in->o_slb = in->o_inb + nin;
     in->o_out = in->o_slb + nin;
     in->nst = in->o_out + nout;
-    in->st = calloc(in->nst, sizeof(double));
-    if (!in->par || !in->st) { free(in->par); free(in->st); free(in); put_err(err, errlen, "out of memory"); return NULL; }
+    in->st = rs_zalloc(in->nst, sizeof(double));
+    if (!in->par || !in->st) { rs_dealloc(in->par); rs_dealloc(in->st); rs_dealloc(in); put_err(err, errlen, "out of memory"); return NULL; }
     return in;
 }
 
 void rs_free(rs_instance *in) {
     if (!in) return;
     free_derived(in);
-    free(in->par);
-    free(in->par_setup);
-    free(in->st);
-    free(in);
+    rs_dealloc(in->par);
+    rs_dealloc(in->par_setup);
+    rs_dealloc(in->st);
+    rs_dealloc(in);
 }
 
 const char *rs_error(const rs_instance *in) { return in ? in->err : "no instance"; }
@@ -1114,8 +1144,8 @@ static int expm(double *a, int n, double *out, double *w1, double *w2, double *w
     matmul(a2, a2, a4, n);
     matmul(a4, a2, a6, n);
     /* u = a (a6 (b13 a6 + b11 a4 + b9 a2) + b7 a6 + b5 a4 + b3 a2 + b1 I) */
-    double *u = malloc(nn * sizeof(double)), *v = malloc(nn * sizeof(double));
-    if (!u || !v) { free(u); free(v); return 1; }
+    double *u = rs_alloc(nn * sizeof(double)), *v = rs_alloc(nn * sizeof(double));
+    if (!u || !v) { rs_dealloc(u); rs_dealloc(v); return 1; }
     for (size_t i = 0; i < nn; ++i) t[i] = b[13] * a6[i] + b[11] * a4[i] + b[9] * a2[i];
     matmul(a6, t, out, n);
     for (size_t i = 0; i < nn; ++i) out[i] += b[7] * a6[i] + b[5] * a4[i] + b[3] * a2[i];
@@ -1132,7 +1162,7 @@ static int expm(double *a, int n, double *out, double *w1, double *w2, double *w
         lu_real_solve(t, n, piv, out, n);
         for (int k = 0; k < s; ++k) { matmul(out, out, t, n); memcpy(out, t, nn * sizeof(double)); }
     }
-    free(u); free(v);
+    rs_dealloc(u); rs_dealloc(v);
     return bad;
 }
 
@@ -1425,9 +1455,9 @@ static int build_X(rs_instance *in, double W, cplx *rows) {
 
 static const cplx *X_at(rs_instance *in, int j) {
     if (!in->X[j]) {
-        cplx *rows = malloc(x_entry_size(in) * sizeof(cplx));
+        cplx *rows = rs_alloc(x_entry_size(in) * sizeof(cplx));
         if (!rows) { fail(in, "out of memory"); return NULL; }
-        if (build_X(in, (j - in->J) * in->m->dW, rows) != RS_OK) { free(rows); return NULL; }
+        if (build_X(in, (j - in->J) * in->m->dW, rows) != RS_OK) { rs_dealloc(rows); return NULL; }
         in->X[j] = rows;
     }
     return in->X[j];
@@ -2132,24 +2162,24 @@ static const double *E_at(rs_instance *in, hslot_t *hs, int j) {
         }
         double L[4] = {-x * (x - 1.0) * (x - 2.0) / 6.0, (x + 1.0) * (x - 1.0) * (x - 2.0) / 2.0,
                        -(x + 1.0) * x * (x - 2.0) / 2.0, (x + 1.0) * x * (x - 1.0) / 6.0};
-        double *e = malloc(nn * sizeof(double));
+        double *e = rs_alloc(nn * sizeof(double));
         if (!e) { fail(in, "out of memory"); return NULL; }
         for (size_t i = 0; i < nn; ++i)
             e[i] = L[0] * P[0][i] + L[1] * P[1][i] + L[2] * P[2][i] + L[3] * P[3][i];
         hs->E[j] = e;
         return e;
     }
-    double *rows = malloc(nn * sizeof(double)), *e = malloc(nn * sizeof(double));
-    if (!rows || !e) { free(rows); free(e); fail(in, "out of memory"); return NULL; }
+    double *rows = rs_alloc(nn * sizeof(double)), *e = rs_alloc(nn * sizeof(double));
+    if (!rows || !e) { rs_dealloc(rows); rs_dealloc(e); fail(in, "out of memory"); return NULL; }
     in->nexp++;
     if (propagator(in, (j - in->Je) * in->m->dWe, hs->h, rows) != RS_OK) {
-        free(rows);
-        free(e);
+        rs_dealloc(rows);
+        rs_dealloc(e);
         return NULL;
     }
     for (int i = 0; i < n; ++i)
         for (int k = 0; k < n; ++k) e[(size_t)k * n + i] = rows[(size_t)i * n + k];
-    free(rows);
+    rs_dealloc(rows);
     hs->E[j] = e;
     return e;
 }
@@ -2161,10 +2191,10 @@ static hslot_t *slot_for(rs_instance *in, double h) {
     in->hnext = (in->hnext + 1) % N_HSLOTS;
     in->eW = in->eh = NAN;
     if (hs->E) {
-        for (int j = 0; j <= 2 * in->Je; ++j) free(hs->E[j]);
-        free(hs->E);
+        for (int j = 0; j <= 2 * in->Je; ++j) rs_dealloc(hs->E[j]);
+        rs_dealloc(hs->E);
     }
-    hs->E = calloc((size_t)2 * in->Je + 1, sizeof(double *));
+    hs->E = rs_zalloc((size_t)2 * in->Je + 1, sizeof(double *));
     hs->h = h;
     hs->fill = fill_factor(in, h);
     if (!hs->E) { fail(in, "out of memory"); return NULL; }
@@ -2210,7 +2240,7 @@ static int setup(rs_instance *in) {
         return RS_OK;
 
     free_derived(in);
-    if (!in->par_setup) in->par_setup = malloc((size_t)in->lay.n_par * sizeof(double));
+    if (!in->par_setup) in->par_setup = rs_alloc((size_t)in->lay.n_par * sizeof(double));
     if (!in->par_setup) return fail(in, "out of memory");
     in->nod = 2 * np + 2 * nb;
     in->nrow = r + in->nod;
@@ -2220,73 +2250,73 @@ static int setup(rs_instance *in) {
     in->rp = (r + 3) / 4 * 4;
     int nrow = in->nrow, n2 = 2 * r, nf = 2 * nb;
     size_t nn = (size_t)nd * nd, n2n2 = (size_t)n2 * n2;
-    in->od = malloc((size_t)(in->nod ? in->nod : 1) * sizeof(int));
-    in->PhT = calloc((size_t)r * (in->nodp ? in->nodp : 1), sizeof(double));
-    in->Kb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
-    in->Cb = calloc((size_t)4 * (nb ? nb : 1), sizeof(double));
-    in->Fu = calloc((size_t)nd, sizeof(cplx));
-    in->Bw = calloc((size_t)nd, sizeof(cplx));
-    in->Kt = malloc(nn * sizeof(double));
-    in->Ct = malloc(nn * sizeof(double));
-    in->Kr = calloc((size_t)r * r, sizeof(double));
-    in->Cr = calloc((size_t)r * r, sizeof(double));
-    in->Gr = calloc((size_t)r * r, sizeof(double));
-    in->Krinv = calloc((size_t)r * r, sizeof(double));
-    in->wk = calloc((size_t)r, sizeof(double));
-    in->Srow = calloc((size_t)nrow * (nf ? nf : 1), sizeof(double));
-    in->PCS = calloc((size_t)r * (nf ? nf : 1), sizeof(double));
-    in->PGS = calloc((size_t)r * (nf ? nf : 1), sizeof(double));
-    in->wD = malloc(nn * sizeof(cplx));
-    in->wv = malloc((size_t)6 * nd * sizeof(cplx));
-    in->wRc = malloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
-    in->cX = malloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
-    in->sdv = malloc(4 * (size_t)nrow * sizeof(double));
-    in->wbp = malloc((size_t)16 * nd * sizeof(cplx));
-    in->Bwp = malloc((size_t)4 * nd * sizeof(cplx));
-    in->wsd = malloc((size_t)4 * nrow * sizeof(double));
-    in->wsf = malloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
-    in->wsc = malloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (6 r doubles) */
+    in->od = rs_alloc((size_t)(in->nod ? in->nod : 1) * sizeof(int));
+    in->PhT = rs_zalloc((size_t)r * (in->nodp ? in->nodp : 1), sizeof(double));
+    in->Kb = rs_zalloc((size_t)4 * (nb ? nb : 1), sizeof(double));
+    in->Cb = rs_zalloc((size_t)4 * (nb ? nb : 1), sizeof(double));
+    in->Fu = rs_zalloc((size_t)nd, sizeof(cplx));
+    in->Bw = rs_zalloc((size_t)nd, sizeof(cplx));
+    in->Kt = rs_alloc(nn * sizeof(double));
+    in->Ct = rs_alloc(nn * sizeof(double));
+    in->Kr = rs_zalloc((size_t)r * r, sizeof(double));
+    in->Cr = rs_zalloc((size_t)r * r, sizeof(double));
+    in->Gr = rs_zalloc((size_t)r * r, sizeof(double));
+    in->Krinv = rs_zalloc((size_t)r * r, sizeof(double));
+    in->wk = rs_zalloc((size_t)r, sizeof(double));
+    in->Srow = rs_zalloc((size_t)nrow * (nf ? nf : 1), sizeof(double));
+    in->PCS = rs_zalloc((size_t)r * (nf ? nf : 1), sizeof(double));
+    in->PGS = rs_zalloc((size_t)r * (nf ? nf : 1), sizeof(double));
+    in->wD = rs_alloc(nn * sizeof(cplx));
+    in->wv = rs_alloc((size_t)6 * nd * sizeof(cplx));
+    in->wRc = rs_alloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
+    in->cX = rs_alloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
+    in->sdv = rs_alloc(4 * (size_t)nrow * sizeof(double));
+    in->wbp = rs_alloc((size_t)16 * nd * sizeof(cplx));
+    in->Bwp = rs_alloc((size_t)4 * nd * sizeof(cplx));
+    in->wsd = rs_alloc((size_t)4 * nrow * sizeof(double));
+    in->wsf = rs_alloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
+    in->wsc = rs_alloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (6 r doubles) */
     {
         size_t blk = P_HDR + (size_t)n2, nin = (size_t)in->lay.n_in;
-        in->wstep = malloc((2 * blk + 2 * nin + (size_t)in->lay.n_out + 16 * (size_t)nb) *
+        in->wstep = rs_alloc((2 * blk + 2 * nin + (size_t)in->lay.n_out + 16 * (size_t)nb) *
                            sizeof(double));   /* c1, c2, slope, scr, out, 2 x base cubics */
-        in->wsub = malloc((2 * blk + nin) * sizeof(double));
-        in->wbase = malloc((2 * blk + 2 * nin) * sizeof(double));
+        in->wsub = rs_alloc((2 * blk + nin) * sizeof(double));
+        in->wbase = rs_alloc((2 * blk + 2 * nin) * sizeof(double));
     }
-    in->wq = calloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
-    in->KLU = malloc(nn * sizeof(cplx));
-    in->KLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
-    in->wLc = malloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
-    in->rLc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
-    in->wLUc = malloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
-    in->Kpiv = malloc((size_t)nd * sizeof(int));
-    in->wCt = calloc((size_t)r * in->rp, sizeof(double));
-    in->CrT = calloc((size_t)r * in->rp, sizeof(double));
-    in->GrT = calloc((size_t)r * in->rp, sizeof(double));
-    in->wRs = malloc(2 * (size_t)r * r * sizeof(double));
-    in->wLU = malloc((size_t)r * r * sizeof(cplx));
-    in->wpiv = malloc((size_t)r * sizeof(int));
-    in->Ecur = malloc(n2n2 * sizeof(double));
+    in->wq = rs_zalloc((size_t)2 * nrow + 2 * (size_t)r, sizeof(cplx));
+    in->KLU = rs_alloc(nn * sizeof(cplx));
+    in->KLc = rs_alloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
+    in->wLc = rs_alloc((size_t)nd * (m->kl > 0 ? m->kl : 1) * sizeof(cplx));
+    in->rLc = rs_alloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
+    in->wLUc = rs_alloc((size_t)r * (r > 1 ? r - 1 : 1) * sizeof(cplx));
+    in->Kpiv = rs_alloc((size_t)nd * sizeof(int));
+    in->wCt = rs_zalloc((size_t)r * in->rp, sizeof(double));
+    in->CrT = rs_zalloc((size_t)r * in->rp, sizeof(double));
+    in->GrT = rs_zalloc((size_t)r * in->rp, sizeof(double));
+    in->wRs = rs_alloc(2 * (size_t)r * r * sizeof(double));
+    in->wLU = rs_alloc((size_t)r * r * sizeof(cplx));
+    in->wpiv = rs_alloc((size_t)r * sizeof(int));
+    in->Ecur = rs_alloc(n2n2 * sizeof(double));
     in->cW = in->eW = in->eh = in->sdW[0] = in->sdW[1] = NAN;
     in->sdn = 0;
-    in->sP = malloc((size_t)4 * n2 * sizeof(cplx));
-    in->wsq = malloc((size_t)3 * r * sizeof(cplx));
-    in->wsv = calloc(16 * (size_t)in->rp, sizeof(double));
-    in->wpt = malloc((2 * (size_t)nd + 2 * (size_t)r + 2 * (size_t)in->nodp) * sizeof(double));
-    in->KiT = calloc((size_t)nd * in->nodp, sizeof(double));
-    in->mlq = malloc((size_t)2 * r * sizeof(cplx));
+    in->sP = rs_alloc((size_t)4 * n2 * sizeof(cplx));
+    in->wsq = rs_alloc((size_t)3 * r * sizeof(cplx));
+    in->wsv = rs_zalloc(16 * (size_t)in->rp, sizeof(double));
+    in->wpt = rs_alloc((2 * (size_t)nd + 2 * (size_t)r + 2 * (size_t)in->nodp) * sizeof(double));
+    in->KiT = rs_zalloc((size_t)nd * in->nodp, sizeof(double));
+    in->mlq = rs_alloc((size_t)2 * r * sizeof(cplx));
     {
         size_t nchk = (size_t)r * r;
         if ((size_t)nrow > nchk) nchk = (size_t)nrow;
         if (2 * (size_t)in->nod > nchk) nchk = 2 * (size_t)in->nod;
-        in->wchk = malloc(nchk * sizeof(cplx));
+        in->wchk = rs_alloc(nchk * sizeof(cplx));
     }
     in->mlW = NAN;
     {   /* the poles belong to the matrices with every bearing attached */
         int attached = 1;
         for (int k = 0; k < nb; ++k) if (par[N_FIXED_PAR + 3 * nu + k] != 0) attached = 0;
         in->npl = attached ? m->npole : 0;
-        in->pl = malloc((size_t)(in->npl ? in->npl : 1) * sizeof(cplx));
+        in->pl = rs_alloc((size_t)(in->npl ? in->npl : 1) * sizeof(cplx));
         for (int k = 0; k < in->npl && in->pl; ++k)
             in->pl[k] = m->poles[2 * k] + I * m->poles[2 * k + 1];
     }
@@ -2294,14 +2324,14 @@ static int setup(rs_instance *in) {
     in->ethn = 0;
     in->sW[0] = in->sW[1] = NAN;
     in->snext = 0;
-    in->wx = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
-    in->wy = malloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
-    in->piv = malloc((size_t)(nd > n2 ? nd : n2) * sizeof(int));
-    in->wA = malloc(n2n2 * sizeof(double)); in->wB = malloc(n2n2 * sizeof(double));
-    in->wC = malloc(n2n2 * sizeof(double)); in->wE = malloc(n2n2 * sizeof(double));
-    in->wF = malloc(n2n2 * sizeof(double));
+    in->wx = rs_alloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
+    in->wy = rs_alloc((size_t)(nd > n2 ? nd : n2) * 2 * sizeof(cplx));
+    in->piv = rs_alloc((size_t)(nd > n2 ? nd : n2) * sizeof(int));
+    in->wA = rs_alloc(n2n2 * sizeof(double)); in->wB = rs_alloc(n2n2 * sizeof(double));
+    in->wC = rs_alloc(n2n2 * sizeof(double)); in->wE = rs_alloc(n2n2 * sizeof(double));
+    in->wF = rs_alloc(n2n2 * sizeof(double));
     size_t ng = (size_t)2 * in->nodp + 2 * r;
-    in->wG = malloc((ng > n2n2 ? ng : n2n2) * sizeof(double));
+    in->wG = rs_alloc((ng > n2n2 ? ng : n2n2) * sizeof(double));
     {   /* 2 J a whole number of cells */
         int half = 1 << (X_LMAX - 1), J = (int)ceil(m->Wmax / m->dW) + 2;
         in->J = (J + half - 1) / half * half;
@@ -2310,9 +2340,9 @@ static int setup(rs_instance *in) {
         int Je = (int)ceil(m->Wmax / m->dWe) + 2 + 2 * P_FILL_MAX;
         in->Je = (Je + P_FILL_MAX - 1) / P_FILL_MAX * P_FILL_MAX;
     }
-    in->X = calloc((size_t)2 * in->J + 1, sizeof(cplx *));
+    in->X = rs_zalloc((size_t)2 * in->J + 1, sizeof(cplx *));
     size_t ncell = (size_t)(2 * in->J) >> X_LMAX;
-    in->Xlev = malloc(ncell);
+    in->Xlev = rs_alloc(ncell);
     if (in->Xlev) memset(in->Xlev, -1, ncell);
     if (!in->od || !in->PhT || !in->Kb || !in->Cb || !in->Fu || !in->Bw || !in->Kt || !in->Ct || !in->Kr ||
         !in->Cr || !in->Gr || !in->Krinv || !in->wk || !in->Srow || !in->PCS || !in->PGS ||
@@ -3140,7 +3170,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     double a = 0.0;
     int steady_start = in->par[26] != 0;
     const double *d, *v;   /* steady rows (steady_rows; in a window filled into wsd) */
-    double *F = malloc((size_t)(2 * nf + 2 * r + 1) * sizeof(double));
+    double *F = rs_alloc((size_t)(2 * nf + 2 * r + 1) * sizeof(double));
     if (!F) return fail(in, "out of memory");
     double *dF = F + nf, *y = F + 2 * nf;
     eff_force(in, inputs, F);
@@ -3179,7 +3209,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     in->initialized = 1;
     rc = RS_OK;
 out:
-    free(F);
+    rs_dealloc(F);
     return rc;
 }
 
