@@ -490,6 +490,7 @@ struct rs_instance {
     double *Ecur, eW, eh;         /* propagator interpolated at speed eW for step eh
                                      (transposed, as E_at) */
     double *wsd, *wsf;            /* advance() scratch */
+    int nrowp;                    /* nrow rounded up to whole vectors (4 doubles) */
     double *wstep, *wsub, *wbase; /* rs_step's, advance_sub's and advance_base's scratch */
     cplx *KLU;                    /* band LU of K (static solves) and its pivots */
     cplx *KLc, *wLc, *rLc, *wLUc; /* packed multipliers (band_lu) of KLU, wD (build_X), the
@@ -1874,13 +1875,13 @@ static int steady_rows(rs_instance *in, double W, double a, double th, const dou
     cplx *X0c = in->cX, *X0Wc = in->cX + nrow, *G1c = X0Wc + nrow, *G2c = G1c + nod;
     for (int s = 0; s < 2; ++s)
         if (W == in->sdW[s] && a == in->sdA[s] && th == in->sdT[s]) {
-            *dp = in->sdv + 2 * (size_t)s * nrow;
-            *vp = *dp + nrow;
+            *dp = in->sdv + 2 * (size_t)s * in->nrowp;
+            *vp = *dp + in->nrowp;
             in->sdn = 1 - s;   /* keep this one while the other is filled */
             return RS_OK;
         }
     int s = in->sdn;
-    double *d = in->sdv + 2 * (size_t)s * nrow, *v = d + nrow;
+    double *d = in->sdv + 2 * (size_t)s * in->nrowp, *v = d + in->nrowp;
     in->sdW[s] = NAN;   /* being filled */
     if (W != in->cW) {   /* interpolate once per speed (the next step starts at this speed) */
         const cplx *A, *B;
@@ -2244,6 +2245,7 @@ static int setup(rs_instance *in) {
     if (!in->par_setup) return fail(in, "out of memory");
     in->nod = 2 * np + 2 * nb;
     in->nrow = r + in->nod;
+    in->nrowp = (in->nrow + 3) / 4 * 4;
     in->r2 = 2 * r;
     /* one pass of col_mv_pair (whole vectors) over padded columns */
     in->nodp = (in->nod + 3) / 4 * 4;
@@ -2270,10 +2272,10 @@ static int setup(rs_instance *in) {
     in->wv = rs_alloc((size_t)6 * nd * sizeof(cplx));
     in->wRc = rs_alloc(((size_t)4 * r * r + 22 * (size_t)r) * sizeof(cplx));
     in->cX = rs_alloc(((size_t)2 * nrow + 2 * (size_t)in->nod) * sizeof(cplx));
-    in->sdv = rs_alloc(4 * (size_t)nrow * sizeof(double));
+    in->sdv = rs_alloc(4 * (size_t)in->nrowp * sizeof(double));
     in->wbp = rs_alloc((size_t)16 * nd * sizeof(cplx));
     in->Bwp = rs_alloc((size_t)4 * nd * sizeof(cplx));
-    in->wsd = rs_alloc((size_t)4 * nrow * sizeof(double));
+    in->wsd = rs_alloc((size_t)4 * in->nrowp * sizeof(double));
     in->wsf = rs_alloc((size_t)(3 * nf + 5 * n2 + in->lay.n_in + 1) * sizeof(double));
     in->wsc = rs_alloc(15 * (size_t)r * sizeof(cplx));   /* cm, c0, cp, u, P2, P1, P0, tmp (6 r doubles) */
     {
@@ -2685,7 +2687,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
     int rc = RS_ERROR;
     double th0 = src[P_TH];
     int win = in_window(in, W0 < W1 ? W0 : W1, W0 < W1 ? W1 : W0);
-    if (ss_rows_at(in, win, W0, a, th0, in->wsd, in->wsd + nrow, &d, &v) != RS_OK) goto done;
+    if (ss_rows_at(in, win, W0, a, th0, in->wsd, in->wsd + in->nrowp, &d, &v) != RS_OK) goto done;
     eff_force(in, inp, F0);
     eff_force(in, din, dF);   /* slopes: the same linear map (speed slot unused) */
     vaxpy(F1, F0, h, dF, nf);
@@ -2960,7 +2962,7 @@ static int advance(rs_instance *in, const double *src, double h, const double *i
         th1 -= TWO_PI * turns;
         if (th1 >= TWO_PI || th1 < 0) th1 = 0.0;
     }
-    if (ss_rows_at(in, win, W1, a, th1, in->wsd + 2 * (size_t)nrow, in->wsd + 3 * (size_t)nrow,
+    if (ss_rows_at(in, win, W1, a, th1, in->wsd + 2 * (size_t)in->nrowp, in->wsd + 3 * (size_t)in->nrowp,
                    &d1, &v1) != RS_OK)
         goto done;
     double *z1 = dst + P_HDR;
@@ -3161,7 +3163,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     if (setup(in) != RS_OK) { free_derived(in); return RS_ERROR; }
     in->nseries = 0;
     const rs_model *m = in->m;
-    int r = m->r, nf = 2 * m->nb, nin = in->lay.n_in, nrow = in->nrow;
+    int r = m->r, nf = 2 * m->nb, nin = in->lay.n_in;
     double *cur = in->st + in->o_cur;
     memset(in->st, 0, in->nst * sizeof(double));
     uint64_t seed = (uint64_t)in->par[25] * 0x2545F4914F6CDD1Dull + 12345u;
@@ -3191,7 +3193,7 @@ int rs_init(rs_instance *in, double t0, const double *inputs, const double *dinp
     }
     /* outputs: transient y = z - steady(W0, a, 0) - static */
     if (ss_rows_at(in, in_window(in, inputs[0], inputs[0]), inputs[0], a, 0.0, in->wsd,
-                   in->wsd + nrow, &d, &v) != RS_OK)
+                   in->wsd + in->nrowp, &d, &v) != RS_OK)
         goto out;
     for (int k = 0; k < r; ++k) {
         double sd = d[k], sv = v[k];
