@@ -171,6 +171,18 @@ def test_bench_only_unknown_lists_the_names(capsys):
     assert "--only nosuch: no such benchmark" in err and "harmonic" in err and "fmu_runup" in err
 
 
+def test_bench_without_the_fmu_says_how_to_build_it(tmp_path, monkeypatch, capsys):
+    """The FMU benchmarks on a checkout that has not built dist/RotorBearing.fmu: exit 2 and
+    one line naming the file and the build command (it was a FileNotFoundError traceback)."""
+    import rotorbal.fmu_access as access
+    missing = tmp_path / "dist" / "RotorBearing.fmu"
+    monkeypatch.setattr(access, "default_fmu", lambda: missing)
+    assert main(["bench", "--only", "fmu_runup", "--repeats", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"FMU {missing}: no such file" in err and "./build.sh fmu" in err
+    assert "Traceback" not in err
+
+
 def test_correct_without_slow_roll_names_the_option(tmp_path, capsys):
     m = tmp_path / "m.csv"
     ident = tmp_path / "id.json"

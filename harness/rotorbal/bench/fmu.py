@@ -208,9 +208,14 @@ def _instance_memory(fmu, n: int = 400, warm: int = 5) -> dict:
 
 
 def benchmarks():
-    from rotorbal.fmu_access import default_fmu
+    from rotorbal.fmu_access import default_fmu, read_fmu_info
     fmu = default_fmu()
-    return [("fmu_runup", lambda: _runup(fmu)),
-            ("fmu_simulate_fmu", lambda: _simulate_fmu(fmu)),
-            ("fmu_memory", lambda: _memory(fmu)),
-            ("fmu_instance_memory", lambda: _instance_memory(fmu))]
+
+    def on(job):
+        def run():
+            read_fmu_info(fmu)   # a missing FMU: SimulationError saying how to build it
+            return job(fmu)
+        return run
+
+    return [("fmu_runup", on(_runup)), ("fmu_simulate_fmu", on(_simulate_fmu)),
+            ("fmu_memory", on(_memory)), ("fmu_instance_memory", on(_instance_memory))]
