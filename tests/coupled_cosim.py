@@ -2,7 +2,11 @@
 force-out / displacement-in in libcosim (libcosimpy) through an OspSystemStructure.xml.
 
     rotor.bearing<k>_force_x/_y  ->  pedestal<k>.force_x/_y
+    rotor.bearing<k>_vx/_vy      ->  pedestal<k>.journal_vx/_vy
     pedestal<k>.x/y/vx/vy        ->  rotor.bearing<k>_base_x/_y/_vx/_vy
+
+with each pedestal's bearing_stiffness the rotor's bearing stiffness (:func:`bearing_stiffness`),
+so that the pedestal's predicted step continues the force at the bearing's rate.
 
 :func:`system_structure` writes the configuration, :func:`run_coupled` runs it with
 libcosim's fixed-step master and returns the observed channels after every step.
@@ -20,7 +24,23 @@ import numpy as np
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 COUPLING = (("bearing{k}_force_x", "force_x", "rotor"), ("bearing{k}_force_y", "force_y", "rotor"),
             ("x", "bearing{k}_base_x", "pedestal"), ("y", "bearing{k}_base_y", "pedestal"),
-            ("vx", "bearing{k}_base_vx", "pedestal"), ("vy", "bearing{k}_base_vy", "pedestal"))
+            ("vx", "bearing{k}_base_vx", "pedestal"), ("vy", "bearing{k}_base_vy", "pedestal"),
+            ("bearing{k}_vx", "journal_vx", "rotor"), ("bearing{k}_vy", "journal_vy", "rotor"))
+
+
+def bearing_stiffness(rotor) -> list[float]:
+    """The stiffness (N/m) of each bearing of a :class:`rotorfe.Rotor`, for the pedestals'
+    bearing_stiffness; ValueError naming the bearing unless it is constant, the same in x
+    and y and without cross terms (what the pedestal's scalar parameter represents)."""
+    out = []
+    for b in rotor.bearings:
+        k = np.asarray(b.stiffness, float)
+        if b.speed_dependent or k[0, 1] != 0.0 or k[1, 0] != 0.0 or k[0, 0] != k[1, 1]:
+            raise ValueError(f"bearing {b.name!r} (node {b.node}): stiffness {k.tolist()} N/m: "
+                             "expected a constant kxx = kyy without cross terms for the "
+                             "pedestal's bearing_stiffness")
+        out.append(float(k[0, 0]))
+    return out
 
 
 def _initial_values(parent, values: dict):
@@ -34,7 +54,7 @@ def _initial_values(parent, values: dict):
 
 
 def system_structure(folder, *, rotor_fmu, pedestal_fmu, pedestals, rotor_values: dict,
-                     step: float) -> Path:
+                     step: float, bearings=None) -> Path:
     """Write ``folder/OspSystemStructure.xml`` (and copy the FMUs next to it).
 
     Parameters
@@ -46,7 +66,13 @@ def system_structure(folder, *, rotor_fmu, pedestal_fmu, pedestals, rotor_values
         Rotor start values (speed, unbalance, ...), by variable name.
     step : float
         Communication step (s).
+    bearings : sequence of float, one per pedestal, optional
+        The rotor's bearing stiffness (N/m; :func:`bearing_stiffness`), each pedestal's
+        bearing_stiffness; None: 0, the pedestals predict with the force's secant.
     """
+    if bearings is not None and len(bearings) != len(pedestals):
+        raise ValueError(f"bearings {list(bearings)!r}: expected one stiffness (N/m) per "
+                         f"pedestal ({len(pedestals)})")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     shutil.copy(rotor_fmu, folder / "RotorBearing.fmu")
@@ -61,7 +87,9 @@ def system_structure(folder, *, rotor_fmu, pedestal_fmu, pedestals, rotor_values
     for k, (m, s, c) in enumerate(pedestals, start=1):
         ped = ET.SubElement(sims, "Simulator", {"name": f"pedestal{k}",
                                                 "source": "Pedestal.fmu"})
-        _initial_values(ped, {"mass": float(m), "stiffness": float(s), "damping": float(c)})
+        _initial_values(ped, {"mass": float(m), "stiffness": float(s), "damping": float(c),
+                              "bearing_stiffness": 0.0 if bearings is None
+                              else float(bearings[k - 1])})
     conns = ET.SubElement(root, "Connections")
     for k in range(1, len(pedestals) + 1):
         for out, inp, src in COUPLING:

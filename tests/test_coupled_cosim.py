@@ -6,23 +6,23 @@ one model, tests/reference_integrator.coupled_reference).
 libcosim gives no input derivatives, so each FMU reconstructs its inputs from the samples:
 the rotor follows the pedestal's motion as the cubic Hermite of its x and v samples (the
 previous step re-done once the next sample is known, the prediction continuing the cubic),
-the pedestal the bearing force as the quadratic through three samples (re-done; predicted
-with the secant).  Measured (run-up from 5 Hz at 100 Hz/s for 0.5 s from rest, 50 kg
-undamped pedestals), max error over the rotor and pedestal channels in % of the channel
-peak:
+the pedestal the bearing force as the quadratic through three samples (re-done), predicted
+at the bearing's rate kb (vj - v) from the journal's velocity (the rotor's bearing<k>_vx/_vy)
+and its own.  Measured (run-up from 5 Hz at 100 Hz/s for 0.5 s from rest, 50 kg undamped
+pedestals), max error over the rotor and pedestal channels in % of the channel peak:
 
-    pedestal   1 ms    0.5 ms   0.25 ms
-    1e6 N/m    1.68    0.170    0.0159
-    1e7 N/m    1.42    0.154    0.0158
-    1e8 N/m    2.01    0.252    0.0197
+    pedestal   1 ms    0.5 ms   0.25 ms   (1 ms, the force's secant instead of its rate)
+    1e6 N/m    1.07    0.083    0.014     1.68
+    1e7 N/m    0.68    0.063    0.011     1.42
+    1e8 N/m    1.12    0.226    0.023     2.01
 
 (before, rotor linear between samples and pedestal force linear: 53 / 4.9 / 39 % at 1 ms).
-The issue's 1 % at 1 ms is NOT met: 2.01 % is the best bound of a stable scheme found (the
-pedestal predicting with the quadratic continued gives 1.0-1.15 % over these 0.5 s but
-diverges after ~1 s: README, "Coupling example").  The tests assert the 1 ms bound, the
+The issue's 1 % at 1 ms is met on the 1e7 N/m pedestals only (README, "Coupling example":
+continuing the force's quadratic or the journal's cubic instead is more accurate for a while
+and then diverges).  The tests assert the 1 ms bound and the gain over the secant, the
 convergence (better than second order), that the 1 ms coupling stays bounded over a long
-run, and what a longer run-up through the rotor's bending critical costs (25-34 % at 1 ms,
-0.3-0.4 % at 0.25 ms; 2 ms diverges).
+run, and what a longer run-up through the rotor's bending critical costs (6.7-23 % at 1 ms,
+0.17-0.27 % at 0.25 ms; 2 ms diverges).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import math
 import numpy as np
 import pytest
 
-from coupled_cosim import run_coupled, system_structure
+from coupled_cosim import bearing_stiffness, run_coupled, system_structure
 from fmu_fixture import ROOT
 from native_support import built_fmu
 from reference_integrator import (Pedestal, ReferenceModel, SpeedProfile, coupled_reference,
@@ -48,15 +48,17 @@ UNBALANCE = {"unbalance1_node": 7, "unbalance1_mass_radius": 2e-5, "unbalance1_a
 ROTOR_CHANNELS = ["probe3_x", "probe1_y", "bearing1_force_x", "bearing2_force_y", "bearing1_x"]
 PEDESTAL_CHANNELS = [("pedestal1", "x", "pedestal1_x"), ("pedestal2", "y", "pedestal2_y")]
 CHANNELS = [("rotor", c) for c in ROTOR_CHANNELS] + [p[:2] for p in PEDESTAL_CHANNELS]
-BOUND_1MS = 0.025          # measured 1.68 / 1.42 / 2.01 % (the issue asks 1 %: not met)
-CRITICAL_1MS, CRITICAL_05MS, CRITICAL_025MS = 0.4, 0.05, 0.005   # through the critical
+BOUND_1MS = 0.0125         # measured 1.07 / 0.68 / 1.12 % (the issue asks 1 %)
+CRITICAL_1MS, CRITICAL_05MS, CRITICAL_025MS = 0.3, 0.035, 0.0035   # through the critical
 
 
-def _config(folder, stiffness, h, speed0):
+def _config(folder, stiffness, h, speed0, rate=True):
+    """rate: the pedestals continue the force at the bearing's rate (else the secant)."""
     return system_structure(
         folder, rotor_fmu=built_fmu(str(MODEL), 2, ("linux64",)),
         pedestal_fmu=built_fmu("pedestal", 2, ("linux64",)),
         pedestals=[(MASS, stiffness, 0.0)] * 2, step=h,
+        bearings=bearing_stiffness(load_model(MODEL)) if rate else None,
         rotor_values={"speed": float(speed0), "start_steady": False, **UNBALANCE})
 
 
@@ -69,18 +71,19 @@ def test_rotor_on_pedestals_in_libcosim_against_the_monolithic_reference(stiffne
                             t_end=T_END, output_step=h_ref, start="rest")
     cols = [ref.names.index(c) for c in ROTOR_CHANNELS + [p[2] for p in PEDESTAL_CHANNELS]]
     worst = []
-    for h in STEPS:
-        config = _config(tmp_path / f"h{h:g}", stiffness, h, PROFILE.speed(0.0))
+    for h, rate in [(h, True) for h in STEPS] + [(STEPS[0], False)]:
+        config = _config(tmp_path / f"h{h:g}{rate}", stiffness, h, PROFILE.speed(0.0), rate)
         n = int(round(T_END / h))
         got = run_coupled(config, n_steps=n, step=h, channels=CHANNELS, speed=PROFILE.speed)
         every = int(round(h / h_ref))
         expected = ref.channels[every::every, :][:n][:, cols]
         assert got.shape == expected.shape and np.all(np.isfinite(got))
         worst.append(float(np.max(relative_error(got, expected))))
-    e1, e05, e025 = worst
+    e1, e05, e025, e1_secant = worst
     assert e1 < BOUND_1MS                    # before: 53 / 4.9 / 39 %
-    assert e1 / e05 > 6.0 and e05 / e025 > 6.0   # faster than second order (2^2 = 4)
-    assert e025 < 5e-4
+    assert e1 < 0.7 * e1_secant              # the rate against the secant: 0.64 / 0.48 / 0.56
+    assert e1 / e05 > 4.5 and e05 / e025 > 4.5   # faster than second order (2^2 = 4)
+    assert e025 < 3.5e-4
 
 
 @pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
@@ -88,10 +91,10 @@ def test_the_1ms_coupling_stays_bounded_over_a_long_run(stiffness, tmp_path):
     """Run-up to 55 Hz, then 55 Hz held, 4 s: the 1 ms run against the same system at 0.25 ms
     (0.02 % from the reference above).  A coupling whose reconstruction pumps energy into the
     rotor's 590 Hz journal mode grows without bound (the pedestal continuing its quadratic:
-    x 200 per 0.5 s); this one stays bounded (largest amplitude over the last second 0.998 /
-    0.990 / 1.012 of the fine run's) and its error only drifts with the phase of the
-    undamped pedestal modes (ratio 1e-6 .. 1e-4) that the start excites: 2.57 / 10.6 / 2.36 %
-    over the last second."""
+    x 200 per 0.5 s); this one stays bounded (largest amplitude over the last second 0.995 /
+    0.988 / 1.003 of the fine run's) and its error only drifts with the phase of the
+    undamped pedestal modes (ratio 1e-6 .. 1e-4) that the start excites: 3.6 / 10.1 / 1.26 %
+    over the last second (with the force's secant: 2.57 / 10.6 / 2.36 %)."""
     def speed(t):
         return 2 * math.pi * min(5.0 + 100.0 * t, 55.0)
 
@@ -112,10 +115,11 @@ def test_the_1ms_coupling_stays_bounded_over_a_long_run(stiffness, tmp_path):
 @pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
 def test_through_the_bending_critical_and_the_step_limit(stiffness, tmp_path):
     """The same run-up for 2 s (to 205 Hz, through the rotor's nearly undamped bending
-    critical) against the monolithic reference: measured 25.4 / 34.4 / 16.7 % at 1 ms,
-    3.23 / 4.74 / 0.606 % at 0.5 ms, 0.292 / 0.376 / 0.288 % at 0.25 ms; 2 ms diverges
-    (before, linear reconstructions: 62 / 267 / 8e4 % at 1 ms, 9.9 / 59 / 2.0 % at 0.25 ms).
-    README states these."""
+    critical) against the monolithic reference: measured 9.56 / 23.4 / 6.65 % at 1 ms,
+    1.45 / 2.71 / 0.517 % at 0.5 ms, 0.181 / 0.174 / 0.274 % at 0.25 ms; 2 ms diverges
+    (with the force's secant: 25.4 / 34.4 / 16.7 % at 1 ms, 0.292 / 0.376 / 0.288 % at 0.25
+    ms; before, linear reconstructions: 62 / 267 / 8e4 % at 1 ms, 9.9 / 59 / 2.0 % at 0.25
+    ms).  README states these."""
     t_end, h_ref, runs = 2.0, 2.5e-4, {}
     ref = coupled_reference(RotorSystem(load_model(MODEL)),
                             Excitation(points=(PointUnbalance(7, 2e-5, 0.0),)),
@@ -139,8 +143,16 @@ def test_through_the_bending_critical_and_the_step_limit(stiffness, tmp_path):
 
 def _secant(z):
     """One-step prediction of a sampled e^{i w t} from its last two samples (the pedestal's
-    force prediction, fmu_src/pedestal/pedestal.c), for z = e^{i w h}."""
+    force prediction without bearing_stiffness, fmu_src/pedestal/pedestal.c), for
+    z = e^{i w h}."""
     return 2.0 - 1.0 / z
+
+
+def _with_rate(theta):
+    """One-step prediction of a sampled e^{i w t} from its last sample and its exact rate,
+    continued linearly (the pedestal's force prediction at the bearing's rate), for
+    theta = w h."""
+    return 1.0 + 1j * theta
 
 
 def _hermite_continued(z, theta):
@@ -153,13 +165,15 @@ def _hermite_continued(z, theta):
     return h00 / z + h10 * 1j * theta / z + h01 + h11 * 1j * theta
 
 
-def test_why_the_1ms_coupling_stops_near_2_percent():
+def test_why_the_1ms_coupling_stops_near_1_percent():
     """README "Coupling example": the coupled modes with most of their kinetic energy in the
     pedestals (eigenvalues of the monolithic model's M and K) sit where a one-step
     prediction from force samples is off by more than the component itself on the 1e8 N/m
-    pedestals, while the base motion, predicted with its velocity samples, is not; and a
-    force predictor of that kind would amplify components near the Nyquist frequency (where
-    the rotor's journal modes alias) 11-fold, against 3-fold for the secant."""
+    pedestals, while the base motion, predicted with its velocity samples, is not; a force
+    predictor of that kind would amplify components near the Nyquist frequency (where the
+    rotor's journal modes alias) 11-fold, against 3-fold for the secant; the force continued
+    at its exact rate (the bearing's) errs by about half the secant's at those modes and
+    amplifies 3.3-fold at the Nyquist frequency."""
     import scipy.linalg
 
     system, h, found = RotorSystem(load_model(MODEL)), 1e-3, {}
@@ -175,9 +189,13 @@ def test_why_the_1ms_coupling_stops_near_2_percent():
     for stiffness, f in found.items():
         theta = TWO_PI * f * h
         z = np.exp(1j * theta)
-        errors[stiffness] = (abs(_secant(z) - z), abs(_hermite_continued(z, theta) - z))
+        errors[stiffness] = (abs(_secant(z) - z), abs(_hermite_continued(z, theta) - z),
+                             abs(_with_rate(theta) - z))
     assert errors[1e6][0] < 0.03 and errors[1e7][0] < 0.25     # 0.019, 0.19
     assert errors[1e8][0] > 1.5                                  # 1.65: no prediction left
     assert errors[1e8][1] < 0.6 and errors[1e6][1] < 1e-4        # 0.58, 6e-5
+    for e in errors.values():                                    # 0.0098, 0.096, 0.93
+        assert e[2] < 0.6 * e[0]
     z = np.exp(1j * math.pi)                                     # the Nyquist frequency
     assert abs(_hermite_continued(z, math.pi)) > 3.5 * abs(_secant(z))   # 10.96 against 3
+    assert abs(_with_rate(math.pi)) < 1.15 * abs(_secant(z))             # 3.30 against 3

@@ -74,13 +74,17 @@ def test_pedestal_in_the_c_host_matches_the_closed_form(fmi_version):
     assert any("force_x: expected a finite value, got nan" in line for line in logs)
 
 
-def test_pedestal_without_derivatives_takes_the_force_through_three_samples():
+@pytest.mark.parametrize("kb", [0.0, 5e6])
+def test_pedestal_without_derivatives_takes_the_force_through_three_samples(kb):
     """Force samples of a parabola, no derivatives (a libcosim master): each step is re-done
     with the quadratic through its end sample and the two before it, the latest one
-    predicted with the secant of the last two samples (README, "Coupling example").  The
+    predicted with the force continued linearly: with bearing_stiffness kb = 0 the secant of
+    the last two samples, with kb > 0 at the bearing's rate kb (vj - v) from the journal
+    velocity sample vj and the pedestal's own velocity v (README, "Coupling example").  The
     outputs against an independent integration (scipy DOP853) of that force history: on
     [0, h] linear through the first two samples, then the parabola itself, on the last step
-    the secant (with the former linear correction the outputs differ by 1.2e-3 of the peak)."""
+    the prediction (with the former linear correction the outputs differ by 1.2e-3 of the
+    peak)."""
     from fmpy.fmi1 import calloc, free
     from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
                            fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
@@ -98,15 +102,19 @@ def test_pedestal_without_derivatives_takes_the_force_through_three_samples():
     slave.instantiate(callbacks=cb)
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
-    slave.setReal([vr["mass"], vr["stiffness"], vr["damping"]], [MASS, STIFF, 30.0])
+    slave.setReal([vr["mass"], vr["stiffness"], vr["damping"], vr["bearing_stiffness"]],
+                  [MASS, STIFF, 30.0, kb])
     slave.exitInitializationMode()
 
     def force(t):
         return F0 + SLOPE * t - 4e7 * t * t
 
+    def journal_v(t):                  # a journal velocity sample (m/s)
+        return 2e-4 * math.sin(2 * math.pi * 50.0 * t)
+
     got = []
     for k in range(N_STEPS):
-        slave.setReal([vr["force_x"]], [force(k * H)])
+        slave.setReal([vr["force_x"], vr["journal_vx"]], [force(k * H), journal_v(k * H)])
         slave.doStep(k * H, H)
         got.append(slave.getReal([vr["x"], vr["vx"]]))
     slave.terminate()
@@ -121,10 +129,11 @@ def test_pedestal_without_derivatives_takes_the_force_through_three_samples():
     f_first = lambda t: F0 + (force(H) - F0) / H * t         # noqa: E731
     state = integrate(f_first, 0.0, H, [0.0, 0.0])
     expected = []
-    for k in range(1, N_STEPS):             # output after step k + 1: state at kH + secant
+    for k in range(1, N_STEPS):             # output after step k + 1: state at kH + prediction
         tk = k * H
-        secant = (force(tk) - force(tk - H)) / H
-        expected.append(integrate(lambda t: force(tk) + secant * (t - tk), tk, tk + H, state))
+        rate = (kb * (journal_v(tk) - state[1]) if kb > 0
+                else (force(tk) - force(tk - H)) / H)
+        expected.append(integrate(lambda t: force(tk) + rate * (t - tk), tk, tk + H, state))
         state = integrate(force, tk, tk + H, state)
     expected = np.array(expected)
     scale = np.max(np.abs(expected), axis=0)

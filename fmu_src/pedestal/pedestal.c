@@ -3,25 +3,35 @@
  *     m x'' + c x' + k x = F_x(t),   m y'' + c y' + k y = F_y(t),
  * starting at rest at x = y = 0.  A model for the native FMI glue (fmu_src/fmi/model.h).
  *
- * Index spaces:  inputs  [0] force_x, [1] force_y (N)
+ * Index spaces:  inputs  [0] force_x, [1] force_y (N),
+ *                        [2] journal_vx, [3] journal_vy (m/s)
  *                outputs [0] x, [1] y (m), [2] vx, [3] vy (m/s)
  *                params  [0] mass (kg, > 0), [1] stiffness (N/m, >= 0),
- *                        [2] damping (N s/m, >= 0)
+ *                        [2] damping (N s/m, >= 0), [3] bearing_stiffness (N/m, >= 0)
  *
  * Step: exact for a force quadratic within the step, F(t + s) = F + F' s + F'' s^2 / 2: the
  * augmented system w = (x, v, F, F', F''), w' = M w, advanced with Phi = expm(M h) (scaling
  * and squaring of a Taylor series; 5 x 5, cached per h).  With an input derivative from the
  * master the force is F + dF s.  Without (what a force-out / displacement-in coupling
  * gives: a held force lags half a step and feeds energy into the pedestal mode), the step
- * predicts with the secant of the last two samples (the first step: held) and, when the
- * next sample arrives, redoes the previous step with the force through that sample and the
- * two before it (quadratic; linear through two on the second step), as the rotor step
- * redoes its steps.  Outputs at a communication point are therefore predictions, corrected
- * once the next force sample is known; ramps are exact, and after the correction parabolas
- * too.  Continuing the quadratic in the prediction instead is more accurate over a short
- * run but makes the 1 ms coupling of the issue-8 example (README "Coupling example")
- * unstable: its extrapolation gain near the Nyquist frequency closes a loop with the rotor's
- * 590 Hz journal mode.
+ * predicts and, when the next sample arrives, redoes the previous step with the force
+ * through that sample and the two before it (quadratic; linear through two on the second
+ * step), as the rotor step redoes its steps.  Outputs at a communication point are
+ * therefore predictions, corrected once the next force sample is known; ramps are exact,
+ * and after the correction parabolas too.  The prediction continues the force linearly:
+ *   - with the bearing's rate, when the force is a bearing's (bearing_stiffness kb > 0 and
+ *     the journal's velocity vj in journal_vx/_vy: the rotor's bearing<k>_vx/_vy):
+ *     F' = kb (vj - v), v the pedestal's velocity at the step's start.  For a sampled
+ *     sinusoid e^{i theta} per step its one-step error |1 + i theta - e^{i theta}| is half
+ *     the secant's at low frequencies (theta^2 / 2 against theta^2), and its gain at the
+ *     Nyquist frequency about the same (3.3 against 3).  The bearing's damping part of the
+ *     rate, cb (aj - a), is left out (the journal's acceleration is not an output; cb w / kb
+ *     is 0.4 % at 55 Hz for the example's bearings);
+ *   - else with the secant of the last two samples (the first step: held).
+ * Continuing the quadratic in the prediction instead is more accurate over a short run but
+ * makes the 1 ms coupling of the issue-8 example (README "Coupling example") unstable: its
+ * extrapolation gain near the Nyquist frequency closes a loop with the rotor's 590 Hz
+ * journal mode.
  */
 #include <math.h>
 #include <stdio.h>
@@ -30,7 +40,7 @@
 
 #include "model.h"
 
-enum { N_IN = 2, N_OUT = 4, N_PAR = 3, N_AUG = 5 };
+enum { N_IN = 4, N_OUT = 4, N_PAR = 4, N_AUG = 5 };
 
 typedef struct {
     double par[N_PAR];
@@ -68,6 +78,7 @@ model *model_new(const void *data, size_t size, char *err, size_t errlen) {
     m->s.par[0] = 50.0;
     m->s.par[1] = 1e7;
     m->s.par[2] = 0.0;
+    m->s.par[3] = 0.0;
     outputs(m);
     return m;
 }
@@ -84,7 +95,8 @@ void model_sizes(const model *m, int *n_in, int *n_out, int *n_par) {
 const char *model_error(const model *m) { return m->err; }
 
 int model_set_param(model *m, int index, double value) {
-    static const char *names[N_PAR] = {"mass", "stiffness", "damping"};
+    static const char *names[N_PAR] = {"mass", "stiffness", "damping",
+                                       "bearing_stiffness"};
     if (index < 0 || index >= N_PAR) {
         snprintf(m->err, sizeof m->err, "parameter index %d: expected 0 .. %d", index,
                  N_PAR - 1);
@@ -194,10 +206,12 @@ int model_step(model *m, double t, double h, const double *in, const double *din
         snprintf(m->err, sizeof m->err, "step size %g: expected > 0", h);
         return 1;
     }
+    static const char *input_names[N_IN] = {"force_x", "force_y", "journal_vx",
+                                            "journal_vy"};
     for (int i = 0; i < N_IN; i++)
         if (!isfinite(in[i]) || (din && !isfinite(din[i]))) {
-            snprintf(m->err, sizeof m->err, "input %d (force_%c) or its derivative is not "
-                     "finite", i, "xy"[i]);
+            snprintf(m->err, sizeof m->err, "input %s or its derivative is not finite",
+                     input_names[i]);
             return 1;
         }
     ped_state *s = &m->s;
@@ -222,6 +236,9 @@ int model_step(model *m, double t, double h, const double *in, const double *din
          * instead makes the 1 ms coupling of the issue-8 example unstable) */
         for (int ax = 0; ax < 2; ax++) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
     }
+    const double kb = s->par[3];
+    if (kb > 0.0)   /* a bearing's force: its rate kb (vj - v) from the step's start */
+        for (int ax = 0; ax < 2; ax++) slope[ax] = kb * (in[2 + ax] - s->v[ax]);
     const double *use = din ? din : slope;
     propagator(m, h);
     double x1[2], v1[2];
