@@ -194,7 +194,7 @@ def test_why_the_1ms_coupling_stops_near_1_percent():
     assert errors[1e6][0] < 0.03 and errors[1e7][0] < 0.25     # 0.019, 0.19
     assert errors[1e8][0] > 1.5                                  # 1.65: no prediction left
     assert errors[1e8][1] < 0.6 and errors[1e6][1] < 1e-4        # 0.58, 6e-5
-    for e in errors.values():                                    # 0.0098, 0.096, 0.93
+    for e in errors.values():                                    # 0.0097, 0.095, 0.92
         assert e[2] < 0.6 * e[0]
     z = np.exp(1j * math.pi)                                     # the Nyquist frequency
     assert abs(_hermite_continued(z, math.pi)) > 3.5 * abs(_secant(z))   # 10.96 against 3

@@ -232,13 +232,17 @@ int model_step(model *m, double t, double h, const double *in, const double *din
         }
         propagator(m, s->h_prev);
         advance(m, s->x_base, s->v_base, s->f_base, slope, curv, s->x, s->v);
-        /* the prediction: the secant of the last two samples (continuing the quadratic
-         * instead makes the 1 ms coupling of the issue-8 example unstable) */
-        for (int ax = 0; ax < 2; ax++) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
     }
+    /* the prediction's rate: a bearing's force at the bearing's rate kb (vj - v) from the
+     * step's start; else the secant of the last two samples (the first step: held).
+     * Continuing the quadratic instead makes the 1 ms coupling of the issue-8 example
+     * unstable. */
     const double kb = s->par[3];
-    if (kb > 0.0)   /* a bearing's force: its rate kb (vj - v) from the step's start */
-        for (int ax = 0; ax < 2; ax++) slope[ax] = kb * (in[2 + ax] - s->v[ax]);
+    for (int ax = 0; ax < 2; ax++)
+        if (kb > 0.0)
+            slope[ax] = kb * (in[2 + ax] - s->v[ax]);
+        else if (s->pending)
+            slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
     const double *use = din ? din : slope;
     propagator(m, h);
     double x1[2], v1[2];

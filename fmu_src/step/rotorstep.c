@@ -40,7 +40,7 @@ typedef double complex cplx;
 /* ---- memory: every array of the step starts on a 64-byte boundary ----
  * glibc's and msvcrt's malloc align to 16 bytes only: an array at 16 mod 32 makes every
  * other 32-byte AVX2 load straddle a cache line (measured on the default rotor: the run-up
- * step 1038 -> 917 ns, median of 9 interleaved rsbench pairs, with the same instructions).
+ * step 1013 -> 921 ns, median of 11 interleaved rsbench pairs, with the same instructions).
  * rs_alloc keeps malloc's pointer just below the aligned block; rs_dealloc frees it.  Both
  * copies of this file (rotorstep_avx2.c) lay the blocks out alike, so either frees what the
  * other allocated. */
