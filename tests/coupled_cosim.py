@@ -6,7 +6,7 @@ force-out / displacement-in in libcosim (libcosimpy) through an OspSystemStructu
     pedestal<k>.x/y/vx/vy        ->  rotor.bearing<k>_base_x/_y/_vx/_vy
 
 with each pedestal's bearing_stiffness the rotor's bearing stiffness (:func:`bearing_stiffness`),
-so that the pedestal's predicted step continues the force at the bearing's rate.
+so that the pedestal's predicted step continues the force from the bearing's rate.
 
 :func:`system_structure` writes the configuration, :func:`run_coupled` runs it with
 libcosim's fixed-step master and returns the observed channels after every step.

@@ -78,9 +78,10 @@ def test_pedestal_in_the_c_host_matches_the_closed_form(fmi_version):
 def test_pedestal_without_derivatives_takes_the_force_through_three_samples(kb):
     """Force samples of a parabola, no derivatives (a libcosim master): each step is re-done
     with the quadratic through its end sample and the two before it, the latest one
-    predicted with the force continued linearly: with bearing_stiffness kb = 0 the secant of
-    the last two samples, with kb > 0 at the bearing's rate kb (vj - v) from the journal
-    velocity sample vj and the pedestal's own velocity v (README, "Coupling example").  The
+    predicted: with bearing_stiffness kb = 0 the force continued along the secant of the last
+    two samples, with kb > 0 at the bearing's rate r = kb (vj - v) from the journal velocity
+    sample vj and the pedestal's own velocity v, with the second derivative (r - r_prev) / h
+    from the rate at the sample before (README, "Coupling example").  The
     outputs against an independent integration (scipy DOP853) of that force history: on
     [0, h] linear through the first two samples, then the parabola itself, on the last step
     the prediction (with the former linear correction the outputs differ by 1.2e-3 of the
@@ -129,11 +130,17 @@ def test_pedestal_without_derivatives_takes_the_force_through_three_samples(kb):
     f_first = lambda t: F0 + (force(H) - F0) / H * t         # noqa: E731
     state = integrate(f_first, 0.0, H, [0.0, 0.0])
     expected = []
+    rate_before = kb * journal_v(0.0)       # the bearing's rate at t = 0 (pedestal at rest)
     for k in range(1, N_STEPS):             # output after step k + 1: state at kH + prediction
         tk = k * H
-        rate = (kb * (journal_v(tk) - state[1]) if kb > 0
-                else (force(tk) - force(tk - H)) / H)
-        expected.append(integrate(lambda t: force(tk) + rate * (t - tk), tk, tk + H, state))
+        if kb > 0:                          # the rate and its backward difference
+            rate = kb * (journal_v(tk) - state[1])
+            curvature, rate_before = (rate - rate_before) / H, rate
+        else:                               # the secant
+            rate, curvature = (force(tk) - force(tk - H)) / H, 0.0
+        expected.append(integrate(
+            lambda t: force(tk) + rate * (t - tk) + 0.5 * curvature * (t - tk) ** 2,
+            tk, tk + H, state))
         state = integrate(force, tk, tk + H, state)
     expected = np.array(expected)
     scale = np.max(np.abs(expected), axis=0)

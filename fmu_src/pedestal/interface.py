@@ -25,10 +25,11 @@ def pedestal_interface() -> Interface:
                          variability="continuous", kind="input", index=j, unit="N",
                          start=0.0, description=f"Force on the pedestal mass, {a} direction "
                          "(N): the bearing force of the rotor; linear within the step with a "
-                         "derivative; without, the step is predicted with the force "
-                         "continued linearly (at the bearing's rate bearing_stiffness "
-                         "(journal_v - v) when bearing_stiffness > 0, else the secant of the "
-                         "last two samples) and re-done with the quadratic through the next "
+                         "derivative; without, the step is predicted (when "
+                         "bearing_stiffness > 0 from the bearing's rate r = "
+                         "bearing_stiffness (journal_v - v) and, for the second derivative, "
+                         "the backward difference of r; else along the secant of the last "
+                         "two samples) and re-done with the quadratic through the next "
                          "sample and the two before it"))
     for j, a in enumerate("xy"):
         rows.append(dict(name=f"{a}", type="Real", causality="output",
@@ -50,14 +51,15 @@ def pedestal_interface() -> Interface:
                          variability="continuous", kind="input", index=2 + j, unit="m/s",
                          start=0.0, description=f"Velocity of the journal whose bearing "
                          f"force is force_{a} (m/s): the rotor's bearing<k>_v{a}; with "
-                         "bearing_stiffness > 0 it sets the force's rate in the predicted "
-                         "step"))
+                         "bearing_stiffness > 0 it sets the force's rate and second "
+                         "derivative in the predicted step"))
     rows.append(dict(name="bearing_stiffness", type="Real", causality="parameter",
                      variability="fixed", kind="param", index=3, unit="N/m", start=0.0,
                      min=0.0, description="Stiffness of the bearing whose force is force_x/_y "
                      "(N/m, x and y; the rotor model's): the predicted step continues the "
-                     "force at its rate bearing_stiffness (journal_v - v) instead of the "
-                     "secant of the last two samples; 0 (default): the secant"))
+                     "force from its rate r = bearing_stiffness (journal_v - v) and the "
+                     "backward difference of r instead of the secant of the last two "
+                     "samples; 0 (default): the secant"))
     return Interface(model_name=MODEL_NAME, n_probes=0, n_bearings=0, n_unbalance=0,
                      n_nodes=0, probe_nodes=(),
                      variables=tuple(Variable(value_reference=vr, **r)

@@ -18,20 +18,27 @@
  * through that sample and the two before it (quadratic; linear through two on the second
  * step), as the rotor step redoes its steps.  Outputs at a communication point are
  * therefore predictions, corrected once the next force sample is known; ramps are exact,
- * and after the correction parabolas too.  The prediction continues the force linearly:
- *   - with the bearing's rate, when the force is a bearing's (bearing_stiffness kb > 0 and
- *     the journal's velocity vj in journal_vx/_vy: the rotor's bearing<k>_vx/_vy):
- *     F' = kb (vj - v), v the pedestal's velocity at the step's start.  For a sampled
- *     sinusoid e^{i theta} per step its one-step error |1 + i theta - e^{i theta}| is half
- *     the secant's at low frequencies (theta^2 / 2 against theta^2), and its gain at the
- *     Nyquist frequency about the same (3.3 against 3).  The bearing's damping part of the
- *     rate, cb (aj - a), is left out (the journal's acceleration is not an output; cb w / kb
- *     is 0.4 % at 55 Hz for the example's bearings);
+ * and after the correction parabolas too.  The prediction continues the force:
+ *   - for a bearing's force (bearing_stiffness kb > 0 and the journal's velocity vj in
+ *     journal_vx/_vy: the rotor's bearing<k>_vx/_vy), from its rate r = kb (vj - v), v the
+ *     pedestal's velocity at the sample, and the backward difference of the last two rate
+ *     samples for the second derivative:
+ *         F(t + s) = F + r s + (r - r_prev) / h_prev s^2 / 2
+ *     (linear on the first step, without r_prev).  The rate is that of the force between
+ *     the journal and the pedestal, so on soft pedestals, where journal and pedestal move
+ *     nearly together, the second derivative is estimated from their relative motion, not
+ *     from the journal's acceleration alone.  For a sampled sinusoid e^{i theta} per step
+ *     its one-step error |1 + i theta + i theta (1 - e^{-i theta}) / 2 - e^{i theta}| is
+ *     ~theta^3 / 4 (0.017 at the 1X of 55 Hz at 1 ms, against 0.060 with the rate alone
+ *     and 0.118 with the secant); its gain at the Nyquist frequency is |1 + 2 pi i| = 6.4.
+ *     The bearing's damping part of the rate, cb (aj - a), is left out (the journal's
+ *     acceleration is not an output; cb w / kb is 0.4 % at 55 Hz for the example's
+ *     bearings);
  *   - else with the secant of the last two samples (the first step: held).
- * Continuing the quadratic in the prediction instead is more accurate over a short run but
- * makes the 1 ms coupling of the issue-8 example (README "Coupling example") unstable: its
- * extrapolation gain near the Nyquist frequency closes a loop with the rotor's 590 Hz
- * journal mode.
+ * Continuing the force's quadratic through its samples instead, or a second-order backward
+ * difference of the rate, makes the 1 ms coupling of the issue-8 example (README "Coupling
+ * example") unstable: their extrapolation gain near the Nyquist frequency closes a loop
+ * with the rotor's 590 Hz journal mode.
  */
 #include <math.h>
 #include <stdio.h>
@@ -51,6 +58,9 @@ typedef struct {
     int pending, n_old;
     double h_prev, x_base[2], v_base[2], f_base[2], slope[2];
     double h_old, f_old[2];
+    /* the bearing force's rate kb (vj - v) at the last sample (has_rate: known) */
+    int has_rate;
+    double rate_prev[2];
 } ped_state;
 
 struct model {
@@ -123,6 +133,7 @@ int model_init(model *m, double t0, const double *in, const double *din) {
     m->s.x[0] = m->s.x[1] = m->s.v[0] = m->s.v[1] = 0.0;
     m->s.pending = 0;
     m->s.n_old = 0;
+    m->s.has_rate = 0;
     m->s.slope[0] = m->s.slope[1] = 0.0;
     outputs(m);
     return 0;
@@ -233,20 +244,26 @@ int model_step(model *m, double t, double h, const double *in, const double *din
         propagator(m, s->h_prev);
         advance(m, s->x_base, s->v_base, s->f_base, slope, curv, s->x, s->v);
     }
-    /* the prediction's rate: a bearing's force at the bearing's rate kb (vj - v) from the
-     * step's start; else the secant of the last two samples (the first step: held).
-     * Continuing the quadratic instead makes the 1 ms coupling of the issue-8 example
-     * unstable. */
+    /* the prediction: a bearing's force from its rate kb (vj - v) at the step's start and
+     * the backward difference of the rates for its second derivative; else the secant of
+     * the last two samples (the first step: held) */
     const double kb = s->par[3];
     for (int ax = 0; ax < 2; ax++)
-        if (kb > 0.0)
+        if (kb > 0.0) {
             slope[ax] = kb * (in[2 + ax] - s->v[ax]);
-        else if (s->pending)
-            slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
+            curv[ax] = s->has_rate ? (slope[ax] - s->rate_prev[ax]) / s->h_prev : 0.0;
+        } else {
+            curv[ax] = 0.0;
+            if (s->pending) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
+        }
+    if (kb > 0.0) {
+        s->has_rate = 1;
+        for (int ax = 0; ax < 2; ax++) s->rate_prev[ax] = slope[ax];
+    }
     const double *use = din ? din : slope;
     propagator(m, h);
     double x1[2], v1[2];
-    advance(m, s->x, s->v, in, use, zero, x1, v1);
+    advance(m, s->x, s->v, in, use, din ? zero : curv, x1, v1);
     /* sample history for the next correction: one sample before f_base when the step
      * before this one was also a prediction */
     s->n_old = din == NULL && s->pending;
