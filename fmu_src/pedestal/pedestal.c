@@ -29,7 +29,7 @@
  *     nearly together, the second derivative is estimated from their relative motion, not
  *     from the journal's acceleration alone.  For a sampled sinusoid e^{i theta} per step
  *     its one-step error |1 + i theta + i theta (1 - e^{-i theta}) / 2 - e^{i theta}| is
- *     ~theta^3 / 4 (0.017 at the 1X of 55 Hz at 1 ms, against 0.060 with the rate alone
+ *     ~5 theta^3 / 12 (0.017 at the 1X of 55 Hz at 1 ms, against 0.060 with the rate alone
  *     and 0.118 with the secant); its gain at the Nyquist frequency is |1 + 2 pi i| = 6.4.
  *     The bearing's damping part of the rate, cb (aj - a), is left out (the journal's
  *     acceleration is not an output; cb w / kb is 0.4 % at 55 Hz for the example's
