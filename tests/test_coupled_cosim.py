@@ -146,6 +146,41 @@ def test_through_the_bending_critical_and_the_step_limit(stiffness, tmp_path):
     assert errors[2.5e-4] < CRITICAL_025MS
 
 
+@pytest.mark.parametrize("stiffness", [1e6, 1e7, 1e8])
+def test_a_fast_runup_through_the_critical_on_damped_pedestals(stiffness, tmp_path):
+    """The run of the accuracy table's pedestal rows (README "Accuracy against the full-model
+    reference"; pedestals damped at 2 %, 1000 Hz/s from rest to 150 Hz through the rotor's
+    107 Hz critical, then 150 Hz, 0.2 s) in libcosim with the pedestal FMUs, the point
+    unbalance and channels of the tests above (the table excites and compares more): 3.19 /
+    4.47 / 1.43 % at 1 ms, 0.372 / 0.371 / 0.308 % at 0.5 ms, 0.193 / 0.183 / 0.183 % at
+    0.25 ms (the table's masters, base motion linear within the step: 8.46 / 19 / 3.22 % at
+    1 ms, Jacobi).  README states these."""
+    damping = 2 * 0.02 * math.sqrt(stiffness * MASS)
+    profile = SpeedProfile.ramp(0.0, TWO_PI * 1000.0, 0.15)
+    t_end, h_ref = 0.2, 5e-5
+    ref = coupled_reference(RotorSystem(load_model(MODEL)),
+                            Excitation(points=(PointUnbalance(7, 2e-5, 0.0),)),
+                            pedestals=[Pedestal(MASS, stiffness, damping)] * 2,
+                            profile=profile, t_end=t_end, output_step=h_ref, start="rest")
+    cols = [ref.names.index(c) for c in ROTOR_CHANNELS + [p[2] for p in PEDESTAL_CHANNELS]]
+    errors = {}
+    for h in STEPS:
+        config = system_structure(
+            tmp_path / f"fast{h:g}", rotor_fmu=built_fmu(str(MODEL), 2, ("linux64",)),
+            pedestal_fmu=built_fmu("pedestal", 2, ("linux64",)),
+            pedestals=[(MASS, stiffness, damping)] * 2, step=h,
+            bearings=bearing_stiffness(load_model(MODEL)),
+            rotor_values={"speed": 0.0, "start_steady": False, **UNBALANCE})
+        n = int(round(t_end / h))
+        got = run_coupled(config, n_steps=n, step=h, channels=CHANNELS, speed=profile.speed)
+        every = int(round(h / h_ref))
+        expected = ref.channels[every::every, :][:n][:, cols]
+        assert np.all(np.isfinite(got))
+        errors[h] = float(np.max(relative_error(got, expected)))
+    assert errors[1e-3] < 0.06
+    assert errors[5e-4] < 0.005 and errors[2.5e-4] < 0.0025
+
+
 def _secant(z):
     """One-step prediction of a sampled e^{i w t} from its last two samples (the pedestal's
     force prediction without bearing_stiffness, fmu_src/pedestal/pedestal.c), for
