@@ -22,7 +22,7 @@ The issue's 1 % at 1 ms is met on all three (README, "Coupling example": continu
 force's quadratic, or a second-order difference of the rate, is unstable at 1 ms).  On the
 1e8 N/m pedestals the 0.5 ms error is the phase drift of their 224 Hz mode, which the start
 excites (0.5 % of the peak) and which the rotor's continued Hermite of the base motion
-detunes by ~8e-4; the rate alone gave 0.226 % there.  The tests assert the 1 ms bound and
+detunes by 7.6e-4 (from the drift); the rate alone gave 0.226 % there.  The tests assert the 1 ms bound and
 the gain over the secant, the convergence (better than second order from 1 to 0.25 ms),
 that the 1 ms coupling stays bounded over a long run, and what a longer run-up through the
 rotor's bending critical costs (3.2-26 % at 1 ms, 0.10-0.29 % at 0.25 ms; 2 ms diverges).
@@ -55,12 +55,13 @@ BOUND_1MS = 0.01           # the issue's 1 %; measured 0.543 / 0.434 / 0.619 %
 CRITICAL_1MS, CRITICAL_05MS, CRITICAL_025MS = 0.3, 0.035, 0.0035   # through the critical
 
 
-def _config(folder, stiffness, h, speed0, rate=True):
-    """rate: the pedestals continue the force at the bearing's rate (else the secant)."""
+def _config(folder, stiffness, h, speed0, rate=True, damping=0.0):
+    """rate: the pedestals continue the force from the bearing's rate (else the secant);
+    damping: the pedestals' (N s/m)."""
     return system_structure(
         folder, rotor_fmu=built_fmu(str(MODEL), 2, ("linux64",)),
         pedestal_fmu=built_fmu("pedestal", 2, ("linux64",)),
-        pedestals=[(MASS, stiffness, 0.0)] * 2, step=h,
+        pedestals=[(MASS, stiffness, damping)] * 2, step=h,
         bearings=bearing_stiffness(load_model(MODEL)) if rate else None,
         rotor_values={"speed": float(speed0), "start_steady": False, **UNBALANCE})
 
@@ -165,12 +166,8 @@ def test_a_fast_runup_through_the_critical_on_damped_pedestals(stiffness, tmp_pa
     cols = [ref.names.index(c) for c in ROTOR_CHANNELS + [p[2] for p in PEDESTAL_CHANNELS]]
     errors = {}
     for h in STEPS:
-        config = system_structure(
-            tmp_path / f"fast{h:g}", rotor_fmu=built_fmu(str(MODEL), 2, ("linux64",)),
-            pedestal_fmu=built_fmu("pedestal", 2, ("linux64",)),
-            pedestals=[(MASS, stiffness, damping)] * 2, step=h,
-            bearings=bearing_stiffness(load_model(MODEL)),
-            rotor_values={"speed": 0.0, "start_steady": False, **UNBALANCE})
+        config = _config(tmp_path / f"fast{h:g}", stiffness, h, profile.speed(0.0),
+                         damping=damping)
         n = int(round(t_end / h))
         got = run_coupled(config, n_steps=n, step=h, channels=CHANNELS, speed=profile.speed)
         every = int(round(h / h_ref))

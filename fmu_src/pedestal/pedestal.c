@@ -252,14 +252,12 @@ int model_step(model *m, double t, double h, const double *in, const double *din
         if (kb > 0.0) {
             slope[ax] = kb * (in[2 + ax] - s->v[ax]);
             curv[ax] = s->has_rate ? (slope[ax] - s->rate_prev[ax]) / s->h_prev : 0.0;
+            s->rate_prev[ax] = slope[ax];
         } else {
             curv[ax] = 0.0;
             if (s->pending) slope[ax] = (in[ax] - s->f_base[ax]) / s->h_prev;
         }
-    if (kb > 0.0) {
-        s->has_rate = 1;
-        for (int ax = 0; ax < 2; ax++) s->rate_prev[ax] = slope[ax];
-    }
+    s->has_rate = kb > 0.0;
     const double *use = din ? din : slope;
     propagator(m, h);
     double x1[2], v1[2];
